@@ -1,0 +1,11 @@
+// lmm: learned motion matching runtime. One include for the whole public API.
+#pragma once
+
+#include "lmm/decompress.h"
+#include "lmm/kernel_path.h"
+#include "lmm/model.h"
+#include "lmm/pose.h"
+#include "lmm/reference.h"
+#include "lmm/span.h"
+#include "lmm/status.h"
+#include "lmm/workspace.h"

@@ -1,0 +1,137 @@
+// Loading and inspecting an lmm model file (schemas/lmm.fbs). A Model is immutable after load
+// and may be shared by any number of threads.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "lmm/kernel_path.h"
+#include "lmm/span.h"
+#include "lmm/status.h"
+
+namespace lmm {
+
+// The newest format this runtime reads; files with a larger format_version are refused.
+constexpr std::uint32_t kFormatVersion = 1;
+
+enum class DType { F32, F16, I8, I4 };
+enum class Activation { None, ReLU, ELU };
+enum class NetworkRole { Compressor, Decompressor, Stepper, Projector };
+
+const char* dtype_name(DType dtype) noexcept;
+const char* activation_name(Activation activation) noexcept;
+const char* network_role_name(NetworkRole role) noexcept;
+
+struct Segment {
+  std::string name;
+  std::uint32_t offset = 0;
+  std::uint32_t size = 0;
+};
+
+struct Layout {
+  std::uint32_t size = 0;
+  std::vector<Segment> segments;
+  // nullptr when there is no segment of that name.
+  const Segment* find(const std::string& name) const noexcept;
+};
+
+struct Skeleton {
+  std::vector<std::string> names;
+  std::vector<int> parents;    // parents[0] == -1, parents[j] < j
+  std::vector<float> offsets;  // 3 per joint, metres
+  float fps = 0.0f;
+  float source_fps = 0.0f;
+  int hips = -1, left_foot = -1, right_foot = -1, left_toe = -1, right_toe = -1;
+  std::size_t joint_count() const noexcept { return parents.size(); }
+};
+
+struct LayerInfo {
+  std::uint32_t inputs = 0;
+  std::uint32_t outputs = 0;
+  Activation activation = Activation::None;
+  DType dtype = DType::F32;
+  bool quantised_input = false;  // int8 activations with a calibrated scale
+  float input_scale = 0.0f;
+  int input_qmin = 0, input_qmax = 0;
+  std::size_t parameter_bytes = 0;  // weights + scales + bias as stored
+};
+
+struct NetworkInfo {
+  NetworkRole role = NetworkRole::Decompressor;
+  std::vector<LayerInfo> layers;
+  std::uint32_t inputs() const noexcept { return layers.empty() ? 0 : layers.front().inputs; }
+  std::uint32_t outputs() const noexcept { return layers.empty() ? 0 : layers.back().outputs; }
+  std::size_t parameter_bytes = 0;  // layers + normalisation
+  std::size_t multiply_adds() const noexcept;
+};
+
+struct Clip {
+  std::string name;
+  std::uint32_t start = 0;
+  std::uint32_t end = 0;
+};
+
+struct TensorInfo {
+  bool present = false;
+  DType dtype = DType::F32;
+  std::uint32_t rows = 0, cols = 0;
+  std::size_t bytes = 0;  // values + scales + offsets as stored
+};
+
+struct DatabaseInfo {
+  bool present = false;
+  std::uint32_t frames = 0;
+  std::vector<Clip> clips;
+  TensorInfo x, z, y;
+};
+
+struct LoadOptions {
+  // Which kernels decompress with this model (Auto: default_kernel_path()).
+  KernelPath kernel_path = KernelPath::Auto;
+  // Multiply only the non-zero inputs of layers that follow a ReLU (single-pose kernels).
+  // Off gives the dense product, for measuring what the skipping saves.
+  bool skip_zero_inputs = true;
+};
+
+class Model {
+ public:
+  // Reads the whole file into 64-byte aligned memory owned by the model.
+  static Result<Model> load_file(const std::string& path, const LoadOptions& options = {});
+  // Copies `bytes`; the caller's buffer may be freed afterwards. `name` appears in messages.
+  static Result<Model> load_memory(Span<const std::uint8_t> bytes, const LoadOptions& options = {},
+                                   const std::string& name = "<memory>");
+
+  Model(Model&&) noexcept;
+  Model& operator=(Model&&) noexcept;
+  ~Model();
+
+  std::uint32_t format_version() const noexcept;
+  const std::string& producer() const noexcept;
+  const std::vector<std::pair<std::string, std::string>>& metadata() const noexcept;
+  const Skeleton& skeleton() const noexcept;
+  const Layout& x_layout() const noexcept;
+  const Layout& y_layout() const noexcept;
+  std::uint32_t feature_size() const noexcept { return x_layout().size; }
+  std::uint32_t pose_size() const noexcept { return y_layout().size; }
+  std::uint32_t latent_size() const noexcept;
+  const std::vector<NetworkInfo>& networks() const noexcept;
+  const NetworkInfo* network(NetworkRole role) const noexcept;
+  const DatabaseInfo& database() const noexcept;
+  KernelPath kernel_path() const noexcept;
+  std::size_t file_bytes() const noexcept;
+  // Bytes the loaded model holds beyond the file: weights repacked for the kernels.
+  std::size_t packed_bytes() const noexcept;
+
+  struct Impl;
+  const Impl& impl() const noexcept { return *impl_; }
+
+ private:
+  friend struct ModelAccess;
+  explicit Model(std::unique_ptr<Impl> impl) noexcept;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace lmm

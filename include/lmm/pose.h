@@ -1,0 +1,50 @@
+// From a pose vector y to what an engine uses: per-joint local rotations and positions, and
+// global (character-space) transforms by forward kinematics. Same conventions as the trainer:
+// quaternions are (w, x, y, z), Hamilton product, rotating column vectors; joint 0 is the
+// simulation (root) bone at the character's origin; metres.
+#pragma once
+
+#include <cstddef>
+#include <vector>
+
+#include "lmm/model.h"
+#include "lmm/span.h"
+#include "lmm/status.h"
+
+namespace lmm {
+
+struct Vec3 {
+  float x = 0, y = 0, z = 0;
+};
+
+struct Quat {
+  float w = 1, x = 0, y = 0, z = 0;
+};
+
+// Sized once for a skeleton; decode_pose fills it without allocating.
+struct Pose {
+  Pose() = default;
+  explicit Pose(std::size_t joints);
+  explicit Pose(const Skeleton& skeleton) : Pose(skeleton.joint_count()) {}
+
+  std::vector<Quat> local_rotations, global_rotations;
+  std::vector<Vec3> local_positions, global_positions;
+  std::vector<Vec3> local_velocities, local_angular_velocities;  // zero where y has none
+  Vec3 root_velocity, root_angular_velocity;                     // in the root's frame
+  float contacts[2] = {0, 0};                                    // left, right foot
+  std::size_t joint_count() const noexcept { return local_rotations.size(); }
+};
+
+// Decodes y (pose_size values laid out as the model's y layout says) into `pose`.
+Status decode_pose(const Model& model, Span<const float> y, Pose& pose);
+
+// Global transforms from the local ones; parents[j] < j.
+void forward_kinematics(Span<const int> parents, Pose& pose) noexcept;
+
+// The rotation whose matrix has the given first two columns (row-major 3x2: m00 m01 m10 m11 m20
+// m21), re-orthonormalised by Gram-Schmidt.
+Quat quat_from_xform_xy(const float* m) noexcept;
+Quat quat_mul(const Quat& a, const Quat& b) noexcept;
+Vec3 quat_rotate(const Quat& q, const Vec3& v) noexcept;
+
+}  // namespace lmm

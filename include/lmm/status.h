@@ -1,0 +1,89 @@
+// Errors are values: every fallible call returns a Status or a Result<T>. Nothing in lmm throws
+// across its API, calls exit/abort, or reads out of bounds on bad input.
+#pragma once
+
+#include <new>
+#include <string>
+#include <type_traits>
+#include <utility>
+
+namespace lmm {
+
+enum class ErrorCode : int {
+  Ok = 0,
+  IoError,             // the file could not be opened or read
+  Truncated,           // fewer bytes than a model needs (includes an empty file)
+  WrongIdentifier,     // not an lmm file
+  UnsupportedVersion,  // written by a newer lmm than this runtime
+  CorruptFile,         // the FlatBuffers verifier rejected the bytes
+  InvalidModel,        // well-formed bytes whose contents are inconsistent (sizes, NaN, scales)
+  MissingData,         // the model lacks what the call needs (a network, a database tensor)
+  InvalidArgument,     // a caller-given span has the wrong size, or a value is NaN/inf
+  OutOfRange,          // a frame index past the database
+  WorkspaceTooSmall,   // the workspace was built for another model or a smaller batch
+  Unsupported,         // a kernel path this build or this CPU does not have
+};
+
+const char* error_code_name(ErrorCode code) noexcept;
+
+class Status {
+ public:
+  Status() noexcept = default;
+  Status(ErrorCode code, std::string message) : code_(code), message_(std::move(message)) {}
+
+  static Status success() noexcept { return Status(); }
+
+  bool ok() const noexcept { return code_ == ErrorCode::Ok; }
+  explicit operator bool() const noexcept { return ok(); }
+  ErrorCode code() const noexcept { return code_; }
+  const std::string& message() const noexcept { return message_; }
+  // "code_name: message", for logs.
+  std::string to_string() const;
+
+ private:
+  ErrorCode code_ = ErrorCode::Ok;
+  std::string message_;
+};
+
+// A value or the Status saying why there is none. T must be movable.
+template <class T>
+class Result {
+ public:
+  Result(T value) : has_value_(true) { new (&storage_) T(std::move(value)); }
+  Result(Status status) : status_(std::move(status)) {
+    if (status_.ok()) status_ = Status(ErrorCode::InvalidArgument, "Result built from an ok Status");
+  }
+  Result(Result&& other) noexcept(std::is_nothrow_move_constructible<T>::value)
+      : status_(std::move(other.status_)), has_value_(other.has_value_) {
+    if (has_value_) new (&storage_) T(std::move(*other.ptr()));
+  }
+  Result(const Result&) = delete;
+  Result& operator=(const Result&) = delete;
+  Result& operator=(Result&&) = delete;
+  ~Result() {
+    if (has_value_) ptr()->~T();
+  }
+
+  bool ok() const noexcept { return has_value_; }
+  explicit operator bool() const noexcept { return has_value_; }
+  const Status& status() const noexcept { return status_; }
+
+  // Only valid when ok().
+  T& value() & noexcept { return *ptr(); }
+  const T& value() const& noexcept { return *ptr(); }
+  T&& value() && noexcept { return std::move(*ptr()); }
+  T* operator->() noexcept { return ptr(); }
+  const T* operator->() const noexcept { return ptr(); }
+  T& operator*() & noexcept { return *ptr(); }
+  const T& operator*() const& noexcept { return *ptr(); }
+
+ private:
+  T* ptr() noexcept { return reinterpret_cast<T*>(&storage_); }
+  const T* ptr() const noexcept { return reinterpret_cast<const T*>(&storage_); }
+
+  Status status_;
+  bool has_value_ = false;
+  alignas(T) unsigned char storage_[sizeof(T)];
+};
+
+}  // namespace lmm

@@ -1,0 +1,46 @@
+// Caller-owned scratch memory for the decompression calls. Build one per thread (a Model is
+// shared, a Workspace is not), once, outside the hot path: the calls themselves never allocate.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+
+#include "lmm/model.h"
+
+namespace lmm {
+
+class Workspace {
+ public:
+  Workspace() noexcept = default;
+  // Room for every network of `model`, for batches of up to `max_batch` rows. Batch calls with
+  // more rows than that are processed max_batch rows at a time. If the allocation fails, the
+  // workspace is empty (max_batch() == 0) and calls using it return WorkspaceTooSmall.
+  explicit Workspace(const Model& model, std::size_t max_batch = 1) noexcept;
+  Workspace(Workspace&&) noexcept = default;
+  Workspace& operator=(Workspace&&) noexcept = default;
+
+  std::size_t max_batch() const noexcept { return max_batch_; }
+  std::size_t bytes() const noexcept { return bytes_; }
+
+  // Internal: the library's view of the buffers.
+  std::size_t input_stride() const noexcept { return input_stride_; }
+  std::size_t width() const noexcept { return width_; }
+  float* input() noexcept { return input_; }
+  float* ping() noexcept { return ping_; }
+  float* pong() noexcept { return pong_; }
+  std::uint32_t* indices() noexcept { return indices_; }
+
+ private:
+  struct Free {
+    void operator()(void* p) const noexcept;
+  };
+  std::unique_ptr<void, Free> memory_;
+  std::size_t max_batch_ = 0, bytes_ = 0, input_stride_ = 0, width_ = 0;
+  float* input_ = nullptr;
+  float* ping_ = nullptr;
+  float* pong_ = nullptr;
+  std::uint32_t* indices_ = nullptr;
+};
+
+}  // namespace lmm

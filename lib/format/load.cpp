@@ -1,0 +1,207 @@
+// Loading: read the bytes, check the envelope (size prefix, identifier, version), run the
+// FlatBuffers verifier, then the semantic checks, then repack the networks for the kernels.
+#include <sys/stat.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <new>
+#include <sstream>
+
+#include "format/model_impl.h"
+
+namespace lmm {
+namespace {
+
+template <class... Parts>
+Status error(ErrorCode code, const std::string& name, const Parts&... parts) {
+  std::ostringstream s;
+  s << name << ": ";
+  (s << ... << parts);
+  return Status(code, s.str());
+}
+
+std::uint32_t read_u32(const std::uint8_t* p) noexcept {
+  return std::uint32_t(p[0]) | std::uint32_t(p[1]) << 8 | std::uint32_t(p[2]) << 16 | std::uint32_t(p[3]) << 24;
+}
+
+Result<Model> finish_load(std::unique_ptr<Model::Impl> impl, const LoadOptions& options);
+
+}  // namespace
+
+struct ModelAccess {
+  static Result<Model> make(std::unique_ptr<Model::Impl> impl) { return Model(std::move(impl)); }
+};
+
+namespace {
+
+Result<Model> finish_load(std::unique_ptr<Model::Impl> impl, const LoadOptions& options) {
+  const std::string& name = impl->name;
+  const std::uint8_t* data = impl->bytes.data();
+  const std::size_t size = impl->bytes.size();
+  if (size == 0) return error(ErrorCode::Truncated, name, "the file is empty");
+  if (size < 12) return error(ErrorCode::Truncated, name, "only ", size, " bytes, too short for an lmm model");
+  if (std::memcmp(data + 8, fb::ModelIdentifier(), 4) != 0) {
+    return error(ErrorCode::WrongIdentifier, name, "not an lmm model (file identifier is not '",
+                 fb::ModelIdentifier(), "')");
+  }
+  const std::uint64_t declared = std::uint64_t(read_u32(data)) + 4;
+  if (declared > size)
+    return error(ErrorCode::Truncated, name, "truncated: the header declares ", declared, " bytes, the file has ", size);
+  if (declared < size)
+    return error(ErrorCode::CorruptFile, name, size - declared, " unexpected bytes after the ", declared,
+                 " bytes the header declares");
+  flatbuffers::Verifier verifier(data, size);
+  if (!fb::VerifySizePrefixedModelBuffer(verifier))
+    return error(ErrorCode::CorruptFile, name, "corrupt: the FlatBuffers verifier rejected the file");
+  impl->root = fb::GetSizePrefixedModel(data);
+  const std::uint32_t version = impl->root->format_version();
+  if (version == 0) return error(ErrorCode::CorruptFile, name, "format_version is missing");
+  if (version > kFormatVersion)
+    return error(ErrorCode::UnsupportedVersion, name, "format version ", version,
+                 " is newer than this runtime reads (", kFormatVersion, "): update lmm");
+
+  KernelPath path = options.kernel_path == KernelPath::Auto ? default_kernel_path() : options.kernel_path;
+  if (!kernel_path_available(path))
+    return error(ErrorCode::Unsupported, name, "kernel path '", kernel_path_name(path),
+                 "' is not available in this build on this CPU");
+  impl->path = path;
+  impl->kernels = detail::kernel_set(path);
+
+  Status st = detail::validate_model(*impl);
+  if (!st) return Status(st.code(), name + ": " + st.message());
+  st = detail::pack_networks(*impl, options);
+  if (!st) return Status(st.code(), name + ": " + st.message());
+  return ModelAccess::make(std::move(impl));
+}
+
+}  // namespace
+
+Result<Model> Model::load_memory(Span<const std::uint8_t> bytes, const LoadOptions& options, const std::string& name) {
+  try {
+    auto impl = std::make_unique<Impl>();
+    impl->name = name;
+    impl->bytes.assign(bytes.begin(), bytes.end());
+    return finish_load(std::move(impl), options);
+  } catch (const std::bad_alloc&) {
+    return error(ErrorCode::IoError, name, "out of memory while loading");
+  }
+}
+
+Result<Model> Model::load_file(const std::string& path, const LoadOptions& options) {
+  try {
+    struct stat info {};
+    if (::stat(path.c_str(), &info) != 0)
+      return error(ErrorCode::IoError, path, "cannot open: ", std::strerror(errno));
+    if (S_ISDIR(info.st_mode)) return error(ErrorCode::IoError, path, "is a directory, not a model file");
+    std::FILE* f = std::fopen(path.c_str(), "rb");
+    if (!f) return error(ErrorCode::IoError, path, "cannot open: ", std::strerror(errno));
+    auto impl = std::make_unique<Impl>();
+    impl->name = path;
+    if (info.st_size > 0) impl->bytes.resize(static_cast<std::size_t>(info.st_size));
+    const std::size_t got = impl->bytes.empty() ? 0 : std::fread(impl->bytes.data(), 1, impl->bytes.size(), f);
+    const bool read_error = std::ferror(f) != 0;
+    std::fclose(f);
+    if (read_error) return error(ErrorCode::IoError, path, "read error: ", std::strerror(errno));
+    impl->bytes.resize(got);
+    return finish_load(std::move(impl), options);
+  } catch (const std::bad_alloc&) {
+    return error(ErrorCode::IoError, path, "out of memory while loading");
+  }
+}
+
+Model::Model(std::unique_ptr<Impl> impl) noexcept : impl_(std::move(impl)) {}
+Model::Model(Model&&) noexcept = default;
+Model& Model::operator=(Model&&) noexcept = default;
+Model::~Model() = default;
+
+std::uint32_t Model::format_version() const noexcept { return impl_->root->format_version(); }
+const std::string& Model::producer() const noexcept { return impl_->producer; }
+const std::vector<std::pair<std::string, std::string>>& Model::metadata() const noexcept { return impl_->metadata; }
+const Skeleton& Model::skeleton() const noexcept { return impl_->skeleton; }
+const Layout& Model::x_layout() const noexcept { return impl_->x_layout; }
+const Layout& Model::y_layout() const noexcept { return impl_->y_layout; }
+std::uint32_t Model::latent_size() const noexcept { return impl_->z_size; }
+const std::vector<NetworkInfo>& Model::networks() const noexcept { return impl_->networks; }
+const DatabaseInfo& Model::database() const noexcept { return impl_->database; }
+KernelPath Model::kernel_path() const noexcept { return impl_->path; }
+std::size_t Model::file_bytes() const noexcept { return impl_->bytes.size(); }
+
+const NetworkInfo* Model::network(NetworkRole role) const noexcept {
+  for (const NetworkInfo& n : impl_->networks)
+    if (n.role == role) return &n;
+  return nullptr;
+}
+
+std::size_t Model::packed_bytes() const noexcept {
+  std::size_t bytes = 0;
+  for (const auto& p : impl_->packed)
+    if (p) bytes += p->bytes();
+  return bytes;
+}
+
+std::size_t NetworkInfo::multiply_adds() const noexcept {
+  std::size_t n = 0;
+  for (const LayerInfo& l : layers) n += std::size_t(l.inputs) * l.outputs;
+  return n;
+}
+
+const Segment* Layout::find(const std::string& name) const noexcept {
+  for (const Segment& s : segments)
+    if (s.name == name) return &s;
+  return nullptr;
+}
+
+const char* dtype_name(DType dtype) noexcept {
+  switch (dtype) {
+    case DType::F32: return "float32";
+    case DType::F16: return "float16";
+    case DType::I8: return "int8";
+    case DType::I4: return "int4";
+  }
+  return "unknown";
+}
+
+const char* activation_name(Activation activation) noexcept {
+  switch (activation) {
+    case Activation::None: return "none";
+    case Activation::ReLU: return "relu";
+    case Activation::ELU: return "elu";
+  }
+  return "unknown";
+}
+
+const char* network_role_name(NetworkRole role) noexcept {
+  switch (role) {
+    case NetworkRole::Compressor: return "compressor";
+    case NetworkRole::Decompressor: return "decompressor";
+    case NetworkRole::Stepper: return "stepper";
+    case NetworkRole::Projector: return "projector";
+  }
+  return "unknown";
+}
+
+const char* error_code_name(ErrorCode code) noexcept {
+  switch (code) {
+    case ErrorCode::Ok: return "ok";
+    case ErrorCode::IoError: return "io_error";
+    case ErrorCode::Truncated: return "truncated";
+    case ErrorCode::WrongIdentifier: return "wrong_identifier";
+    case ErrorCode::UnsupportedVersion: return "unsupported_version";
+    case ErrorCode::CorruptFile: return "corrupt_file";
+    case ErrorCode::InvalidModel: return "invalid_model";
+    case ErrorCode::MissingData: return "missing_data";
+    case ErrorCode::InvalidArgument: return "invalid_argument";
+    case ErrorCode::OutOfRange: return "out_of_range";
+    case ErrorCode::WorkspaceTooSmall: return "workspace_too_small";
+    case ErrorCode::Unsupported: return "unsupported";
+  }
+  return "unknown";
+}
+
+std::string Status::to_string() const {
+  if (ok()) return "ok";
+  return std::string(error_code_name(code_)) + ": " + message_;
+}
+
+}  // namespace lmm

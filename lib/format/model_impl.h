@@ -1,0 +1,80 @@
+// What a loaded Model holds: the file bytes (64-byte aligned, owned), views into them, the
+// decoded descriptive parts, and the networks repacked for the kernels.
+#pragma once
+
+#include <array>
+#include <memory>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "kernels/kernels.h"
+#include "kernels/packed.h"
+#include "lmm/model.h"
+#include "lmm_generated.h"
+#include "util/aligned.h"
+
+namespace lmm {
+
+namespace detail {
+
+// A per-frame tensor of the database, read in place from the file bytes.
+struct TensorView {
+  DType dtype = DType::F32;
+  std::uint32_t rows = 0, cols = 0;
+  const void* data = nullptr;      // float, uint16 (half) or int8, row-major
+  const float* scales = nullptr;   // per column, quantised dtypes
+  const float* offsets = nullptr;  // per column, may be null
+  bool present() const noexcept { return data != nullptr; }
+};
+
+// Where decode_pose finds each part of y (offsets into y, -1 when absent). Joint 0, the
+// simulation bone, is not stored: per-joint segments cover joints 1 .. J-1.
+struct PoseLayout {
+  int local_position = -1;
+  int local_rotation_xform_xy = -1;
+  int local_rotation_quat = -1;
+  int local_velocity = -1;
+  int local_angular_velocity = -1;
+  int root_velocity = -1;
+  int root_angular_velocity = -1;
+  int contacts = -1;
+  std::string problem;  // why y cannot be decoded into a Pose; empty when it can
+};
+
+}  // namespace detail
+
+struct Model::Impl {
+  std::string name;  // the file path or the caller's name, for messages
+  detail::AlignedVector<std::uint8_t> bytes;
+  const fb::Model* root = nullptr;
+
+  std::string producer;
+  std::vector<std::pair<std::string, std::string>> metadata;
+  Skeleton skeleton;
+  Layout x_layout, y_layout;
+  std::uint32_t z_size = 0;
+  std::vector<NetworkInfo> networks;
+  std::array<const fb::Network*, 4> network_by_role{};  // indexed by NetworkRole
+  detail::PoseLayout pose_layout;
+  DatabaseInfo database;
+  detail::TensorView db_x, db_z, db_y;
+
+  KernelPath path = KernelPath::Scalar;
+  const detail::KernelSet* kernels = nullptr;
+  std::array<std::unique_ptr<detail::PackedNetwork>, 4> packed;  // indexed by NetworkRole
+
+  const detail::PackedNetwork* packed_network(NetworkRole role) const noexcept {
+    return packed[static_cast<int>(role)].get();
+  }
+};
+
+namespace detail {
+
+// Semantic checks after the FlatBuffers verifier; fills the descriptive parts of `impl`.
+Status validate_model(Model::Impl& impl);
+// Repacks every float network for the kernels.
+Status pack_networks(Model::Impl& impl, const LoadOptions& options);
+
+}  // namespace detail
+}  // namespace lmm

@@ -1,0 +1,111 @@
+// The oracle (see lmm/reference.h). Written for obviousness, not speed.
+#include "lmm/reference.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <new>
+#include <string>
+#include <vector>
+
+#include "format/model_impl.h"
+
+namespace lmm {
+namespace {
+
+double activate(double v, fb::Activation a) {
+  switch (a) {
+    case fb::Activation_ReLU: return v > 0.0 ? v : 0.0;
+    case fb::Activation_ELU: return v > 0.0 ? v : std::exp(v) - 1.0;
+    default: return v;
+  }
+}
+
+float activate_f32(float v, fb::Activation a) {
+  switch (a) {
+    case fb::Activation_ReLU: return v > 0.0f ? v : 0.0f;
+    case fb::Activation_ELU: return v > 0.0f ? v : std::exp(v) - 1.0f;
+    default: return v;
+  }
+}
+
+std::vector<double> float_network(const fb::Network* net, Span<const float> input) {
+  std::vector<double> v(input.size());
+  for (std::size_t i = 0; i < input.size(); ++i)
+    v[i] = (double(input[i]) - net->input_mean()->Get(i)) / net->input_std()->Get(i);
+  for (const fb::Dense* d : *net->layers()) {
+    const float* w = d->weight()->f32()->data();
+    std::vector<double> next(d->outputs());
+    for (std::uint32_t o = 0; o < d->outputs(); ++o) {
+      double acc = d->bias()->Get(o);
+      for (std::uint32_t i = 0; i < d->inputs(); ++i) acc += double(w[std::size_t(o) * d->inputs() + i]) * v[i];
+      next[o] = activate(acc, d->activation());
+    }
+    v = std::move(next);
+  }
+  for (std::size_t o = 0; o < v.size(); ++o) v[o] = v[o] * net->output_std()->Get(o) + net->output_mean()->Get(o);
+  return v;
+}
+
+// The format's int8 arithmetic, every float operation rounded to float32 in this order:
+//   q   = clamp(rint(v * (1 / s_in)), qmin, qmax)          (round half to even)
+//   acc = sum_i q_i * w_oi                                  (exact in int32)
+//   out = float(acc) * (s_w[o] * s_in) + bias[o]            (a product, then a sum)
+std::vector<float> int8_network(const fb::Network* net, Span<const float> input) {
+  std::vector<float> v(input.size());
+  for (std::size_t i = 0; i < input.size(); ++i)
+    v[i] = (input[i] - net->input_mean()->Get(i)) / net->input_std()->Get(i);
+  for (const fb::Dense* d : *net->layers()) {
+    const fb::ActivationQuant* quant = d->input_quant();
+    const float in_scale = quant->scale();
+    const float inv_scale = 1.0f / in_scale;
+    std::vector<std::int32_t> q(d->inputs());
+    for (std::uint32_t i = 0; i < d->inputs(); ++i) {
+      const float r = std::nearbyint(v[i] * inv_scale);
+      const float clamped = std::min(std::max(r, float(quant->qmin())), float(quant->qmax()));
+      q[i] = static_cast<std::int32_t>(clamped);
+    }
+    const std::int8_t* w = d->weight()->i8()->data();
+    std::vector<float> next(d->outputs());
+    for (std::uint32_t o = 0; o < d->outputs(); ++o) {
+      std::int32_t acc = 0;
+      for (std::uint32_t i = 0; i < d->inputs(); ++i) acc += q[i] * std::int32_t(w[std::size_t(o) * d->inputs() + i]);
+      const float combined = d->weight()->scales()->Get(o) * in_scale;
+      const float scaled = static_cast<float>(acc) * combined;
+      next[o] = activate_f32(scaled + d->bias()->Get(o), d->activation());
+    }
+    v = std::move(next);
+  }
+  for (std::size_t o = 0; o < v.size(); ++o) {
+    const float scaled = v[o] * net->output_std()->Get(o);
+    v[o] = scaled + net->output_mean()->Get(o);
+  }
+  return v;
+}
+
+}  // namespace
+
+Status reference_evaluate(const Model& model, NetworkRole role, Span<const float> input, Span<float> output) {
+  const Model::Impl& m = model.impl();
+  const fb::Network* net = m.network_by_role[static_cast<int>(role)];
+  if (!net) return Status(ErrorCode::MissingData, m.name + ": has no " + network_role_name(role));
+  const NetworkInfo* info = model.network(role);
+  if (input.size() != info->inputs() || output.size() != info->outputs())
+    return Status(ErrorCode::InvalidArgument, std::string(network_role_name(role)) + " takes " +
+                                                  std::to_string(info->inputs()) + " inputs and gives " +
+                                                  std::to_string(info->outputs()) + " outputs");
+  try {
+    if (info->layers.front().dtype == DType::I8) {
+      const std::vector<float> out = int8_network(net, input);
+      std::copy(out.begin(), out.end(), output.begin());
+    } else {
+      const std::vector<double> out = float_network(net, input);
+      for (std::size_t o = 0; o < out.size(); ++o) output[o] = static_cast<float>(out[o]);
+    }
+  } catch (const std::bad_alloc&) {
+    return Status(ErrorCode::IoError, "out of memory in reference_evaluate");
+  }
+  return Status::success();
+}
+
+}  // namespace lmm

@@ -1,0 +1,50 @@
+// The kernel interface: one table of function pointers per instruction-set path. Each path's
+// bodies live in kernels_impl.hpp, compiled once per instruction set in its own translation unit
+// (kernels_<isa>.cpp) with that set's compiler flags; only this header is seen by the dispatcher.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+#include "kernels/packed.h"
+#include "lmm/kernel_path.h"
+
+namespace lmm::detail {
+
+// out[0 .. outputs_padded) = act(W in + b). `nonzero` has room for layer.inputs indices.
+using DenseSingleFn = void (*)(const PackedDense& layer, const float* in, float* out,
+                               std::uint32_t* nonzero);
+// rows x inputs (row stride in_stride floats) -> rows x outputs_padded (row stride out_stride).
+using DenseBatchFn = void (*)(const PackedDense& layer, const float* in, std::size_t in_stride,
+                              float* out, std::size_t out_stride, std::size_t rows);
+
+struct KernelSet {
+  KernelPath path;
+  DenseSingleFn dense_single;
+  DenseBatchFn dense_batch;
+};
+
+// nullptr when the path is not compiled into this build.
+const KernelSet* kernel_set(KernelPath path) noexcept;
+
+// Per-instruction-set kernels; Arch is an xsimd architecture tag, or ScalarArch.
+struct ScalarArch {};
+
+template <class Arch>
+struct Kernels {
+  static void dense_single(const PackedDense& layer, const float* in, float* out,
+                           std::uint32_t* nonzero);
+  static void dense_batch(const PackedDense& layer, const float* in, std::size_t in_stride,
+                          float* out, std::size_t out_stride, std::size_t rows);
+};
+
+}  // namespace lmm::detail
+
+namespace lmm::detail {
+template <>
+void Kernels<ScalarArch>::dense_single(const PackedDense& layer, const float* in, float* out,
+                                       std::uint32_t* nonzero);
+template <>
+void Kernels<ScalarArch>::dense_batch(const PackedDense& layer, const float* in, std::size_t in_stride,
+                                      float* out, std::size_t out_stride, std::size_t rows);
+}  // namespace lmm::detail

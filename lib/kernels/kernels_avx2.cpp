@@ -1,0 +1,9 @@
+// AVX2 + FMA float kernels; compiled with this instruction set's flags only (see lib/CMakeLists.txt).
+#define LMM_SINGLE_ACCUMULATORS 8
+#define LMM_BATCH_ROWS 6
+#define LMM_BATCH_REGS 2
+#include "kernels/kernels_impl.hpp"
+
+namespace lmm::detail {
+template struct Kernels<xsimd::fma3<xsimd::avx2>>;
+}  // namespace lmm::detail

@@ -1,0 +1,9 @@
+// aarch64 NEON float kernels; compiled with this instruction set's flags only (see lib/CMakeLists.txt).
+#define LMM_SINGLE_ACCUMULATORS 8
+#define LMM_BATCH_ROWS 6
+#define LMM_BATCH_REGS 4
+#include "kernels/kernels_impl.hpp"
+
+namespace lmm::detail {
+template struct Kernels<xsimd::neon64>;
+}  // namespace lmm::detail

@@ -1,0 +1,38 @@
+find_package(GTest CONFIG QUIET)
+if(NOT TARGET GTest::gtest_main)
+  find_package(GTest QUIET)
+endif()
+if(NOT TARGET GTest::gtest_main)
+  # Cross builds: build GoogleTest for the target from Debian's source package.
+  if(EXISTS /usr/src/googletest/CMakeLists.txt)
+    set(INSTALL_GTEST OFF CACHE BOOL "" FORCE)
+    set(BUILD_GMOCK OFF CACHE BOOL "" FORCE)
+    add_subdirectory(/usr/src/googletest ${CMAKE_BINARY_DIR}/googletest EXCLUDE_FROM_ALL)
+    add_library(GTest::gtest_main ALIAS gtest_main)
+  else()
+    message(FATAL_ERROR "GoogleTest not found: install libgtest-dev (./run setup)")
+  endif()
+endif()
+include(GoogleTest)
+
+set(LMM_PYTHON /usr/bin/python3 CACHE FILEPATH "Python with numpy, torch and flatbuffers (the trainer's)")
+set(LMM_GOLDEN_DIR ${CMAKE_BINARY_DIR}/golden)
+
+add_executable(lmm_tests
+  cpp/test_format.cpp
+  cpp/test_reference.cpp)
+target_include_directories(lmm_tests PRIVATE cpp)
+target_link_libraries(lmm_tests PRIVATE lmm::lmm lmm_writer GTest::gtest_main)
+lmm_warnings(lmm_tests)
+
+# The trainer writes the golden vectors the C++ tests read (Python -> C++ round trip).
+add_test(NAME trainer_golden_vectors
+         COMMAND ${LMM_PYTHON} -m lmm_train golden ${LMM_GOLDEN_DIR}
+         WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/train)
+set_tests_properties(trainer_golden_vectors PROPERTIES
+  FIXTURES_SETUP golden
+  ENVIRONMENT "LMM_FBS_PY=${LMM_GENERATED_DIR}/python;OPENBLAS_NUM_THREADS=1")
+
+gtest_discover_tests(lmm_tests
+  DISCOVERY_MODE PRE_TEST
+  PROPERTIES FIXTURES_REQUIRED golden ENVIRONMENT "LMM_GOLDEN_DIR=${LMM_GOLDEN_DIR}")

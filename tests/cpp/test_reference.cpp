@@ -1,0 +1,76 @@
+// The scalar reference evaluator against numpy (float64) on models the trainer's writer wrote:
+// the Python -> C++ round trip of the format, and the oracle that the kernels are tested against.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "test_util.h"
+
+using namespace lmm;
+
+namespace {
+
+struct GoldenCase {
+  std::string name, role;
+  std::size_t rows = 0, inputs = 0, outputs = 0;
+};
+
+std::vector<GoldenCase> golden_cases() {
+  std::vector<GoldenCase> cases;
+  std::ifstream index(test::golden_dir() + "/index.txt");
+  std::string line;
+  while (std::getline(index, line)) {
+    std::istringstream s(line);
+    GoldenCase c;
+    if (s >> c.name >> c.role >> c.rows >> c.inputs >> c.outputs) cases.push_back(c);
+  }
+  return cases;
+}
+
+NetworkRole role_of(const std::string& r) {
+  if (r == "compressor") return NetworkRole::Compressor;
+  if (r == "stepper") return NetworkRole::Stepper;
+  if (r == "projector") return NetworkRole::Projector;
+  return NetworkRole::Decompressor;
+}
+
+}  // namespace
+
+TEST(Reference, MatchesNumpyOnTrainerWrittenModels) {
+  ASSERT_FALSE(test::golden_dir().empty()) << "LMM_GOLDEN_DIR is not set (ctest's golden fixture sets it)";
+  const std::vector<GoldenCase> cases = golden_cases();
+  ASSERT_GE(cases.size(), 3u) << "no golden cases in " << test::golden_dir();
+  for (const GoldenCase& c : cases) {
+    if (c.name.rfind("float_", 0) != 0 && c.name.find("torch") != std::string::npos) continue;  // PyTorch cases: test_golden.cpp
+    SCOPED_TRACE(c.name);
+    auto model = Model::load_file(test::golden_dir() + "/" + c.name + ".lmm");
+    ASSERT_TRUE(model.ok()) << model.status().message();
+    const std::vector<float> in = test::read_floats(test::golden_dir() + "/" + c.name + ".in.f32");
+    const std::vector<float> expected = test::read_floats(test::golden_dir() + "/" + c.name + ".out.f32");
+    ASSERT_EQ(in.size(), c.rows * c.inputs);
+    ASSERT_EQ(expected.size(), c.rows * c.outputs);
+    std::vector<float> out(c.outputs);
+    for (std::size_t r = 0; r < c.rows; ++r) {
+      ASSERT_TRUE(reference_evaluate(*model, role_of(c.role), Span<const float>(in.data() + r * c.inputs, c.inputs), out).ok());
+      for (std::size_t o = 0; o < c.outputs; ++o) {
+        const float e = expected[r * c.outputs + o];
+        ASSERT_NEAR(out[o], e, 1e-5 * std::max(1.0f, std::fabs(e))) << "row " << r << " output " << o;
+      }
+    }
+  }
+}
+
+TEST(Reference, RejectsWrongSizesAndMissingNetworks) {
+  auto m = test::load_spec(test::small_spec());
+  ASSERT_TRUE(m.ok());
+  std::vector<float> in(29), out(m->pose_size());
+  Status s = reference_evaluate(*m, NetworkRole::Decompressor, in, out);
+  EXPECT_EQ(s.code(), ErrorCode::InvalidArgument);
+  in.resize(30);
+  EXPECT_TRUE(reference_evaluate(*m, NetworkRole::Decompressor, in, out).ok());
+  s = reference_evaluate(*m, NetworkRole::Stepper, in, out);
+  EXPECT_EQ(s.code(), ErrorCode::MissingData);
+  EXPECT_NE(s.message().find("has no stepper"), std::string::npos);
+}

@@ -1,0 +1,26 @@
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+REPO = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(REPO / "train"))
+
+
+def lmm_bin() -> str:
+    path = os.environ.get("LMM_BIN", str(REPO / "build" / "tools" / "lmm"))
+    if not Path(path).exists():
+        pytest.fail(f"the lmm tool is not built at {path}: run ./run build (or set LMM_BIN)")
+    return path
+
+
+@pytest.fixture
+def run_lmm():
+    def run(*args, check=True):
+        r = subprocess.run([lmm_bin(), *map(str, args)], capture_output=True, text=True)
+        if check and r.returncode != 0:
+            raise AssertionError(f"lmm {' '.join(map(str, args))} failed ({r.returncode}): {r.stderr}")
+        return r
+    return run

@@ -1,0 +1,12 @@
+# A small writer of .lmm files, shared by the tool (import-holden) and the tests.
+add_library(lmm_writer STATIC model_writer.cpp)
+add_dependencies(lmm_writer lmm_schema_cpp)
+target_include_directories(lmm_writer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(lmm_writer SYSTEM PRIVATE ${LMM_GENERATED_DIR})
+target_link_libraries(lmm_writer PUBLIC lmm::lmm PRIVATE lmm_flatbuffers)
+lmm_warnings(lmm_writer)
+
+add_executable(lmm_tool lmm_main.cpp info.cpp)
+set_target_properties(lmm_tool PROPERTIES OUTPUT_NAME lmm)
+target_link_libraries(lmm_tool PRIVATE lmm::lmm lmm_writer)
+lmm_warnings(lmm_tool)

@@ -1,0 +1,18 @@
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace lmm::tools {
+
+// Each returns the process exit code: 0 success, 1 failure of the work, 2 bad usage.
+int command_info(const std::vector<std::string>& args);
+int command_verify(const std::vector<std::string>& args);
+int command_compare(const std::vector<std::string>& args);
+int command_decompress(const std::vector<std::string>& args);
+int command_import_holden(const std::vector<std::string>& args);
+
+// True when args has "--help" or "-h".
+bool wants_help(const std::vector<std::string>& args);
+
+}  // namespace lmm::tools

@@ -1,0 +1,45 @@
+// The lmm command: inspect, verify and use model files. Every subcommand has --help.
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include "commands.h"
+
+namespace {
+
+void usage(std::FILE* out) {
+  std::fprintf(out,
+               "usage: lmm COMMAND [ARGS]\n"
+               "\n"
+               "commands:\n"
+               "  info FILE [--json]        networks, layers, dtypes, bytes, database, kernel path\n"
+               "  verify FILE               exit 0 when FILE is a valid model, 1 with the reason otherwise\n"
+               "  compare MODEL RAW [--json]  decompress every frame and measure the error against RAW\n"
+               "  decompress MODEL --clip N --out FILE.bvh  write a clip's reconstructed motion as BVH\n"
+               "  import-holden FILE.bin OUT.lmm  convert a reference-implementation decompressor\n"
+               "\n"
+               "LMM_ARCH=scalar|sse2|sse4.1|avx2|avx512|... forces a kernel path.\n"
+               "Run 'lmm COMMAND --help' for a command's options.\n");
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    usage(stderr);
+    return 2;
+  }
+  const std::string command = argv[1];
+  std::vector<std::string> args(argv + 2, argv + argc);
+  if (command == "--help" || command == "-h" || command == "help") {
+    usage(stdout);
+    return 0;
+  }
+  if (command == "info") return lmm::tools::command_info(args);
+  if (command == "verify") return lmm::tools::command_verify(args);
+  std::fprintf(stderr, "lmm: unknown command '%s'\n\n", command.c_str());
+  usage(stderr);
+  return 2;
+}
