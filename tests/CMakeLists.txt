@@ -20,7 +20,11 @@ set(LMM_GOLDEN_DIR ${CMAKE_BINARY_DIR}/golden)
 
 add_executable(lmm_tests
   cpp/test_format.cpp
-  cpp/test_reference.cpp)
+  cpp/test_reference.cpp
+  cpp/test_kernels.cpp
+  cpp/test_decompress.cpp
+  cpp/test_golden.cpp
+  cpp/alloc_hook.cpp)
 target_include_directories(lmm_tests PRIVATE cpp)
 target_link_libraries(lmm_tests PRIVATE lmm::lmm lmm_writer GTest::gtest_main)
 lmm_warnings(lmm_tests)

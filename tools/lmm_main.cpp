@@ -39,6 +39,9 @@ int main(int argc, char** argv) {
   }
   if (command == "info") return lmm::tools::command_info(args);
   if (command == "verify") return lmm::tools::command_verify(args);
+  if (command == "compare") return lmm::tools::command_compare(args);
+  if (command == "decompress") return lmm::tools::command_decompress(args);
+  if (command == "import-holden") return lmm::tools::command_import_holden(args);
   std::fprintf(stderr, "lmm: unknown command '%s'\n\n", command.c_str());
   usage(stderr);
   return 2;

@@ -43,7 +43,7 @@ TEST(Reference, MatchesNumpyOnTrainerWrittenModels) {
   const std::vector<GoldenCase> cases = golden_cases();
   ASSERT_GE(cases.size(), 3u) << "no golden cases in " << test::golden_dir();
   for (const GoldenCase& c : cases) {
-    if (c.name.rfind("float_", 0) != 0 && c.name.find("torch") != std::string::npos) continue;  // PyTorch cases: test_golden.cpp
+    if (c.name.rfind("torch_", 0) == 0) continue;  // PyTorch outputs: test_golden.cpp
     SCOPED_TRACE(c.name);
     auto model = Model::load_file(test::golden_dir() + "/" + c.name + ".lmm");
     ASSERT_TRUE(model.ok()) << model.status().message();

@@ -5,8 +5,7 @@ import argparse
 import sys
 
 
-class UserError(Exception):
-    """A problem with the user's input: printed as one clear line, exit status 1."""
+from .errors import UserError
 
 
 def _cmd_random_model(args) -> int:

@@ -1,5 +1,243 @@
-"""The trainer's main verbs (database, fit, export, evaluate, plot, bvh); grown by later issues."""
+"""The trainer's verbs: database, fit, export, evaluate, plot, bvh."""
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .errors import UserError
+
+
+def _log(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+def _widths(text: str) -> list:
+    try:
+        return [int(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise UserError(f"'{text}': expected comma-separated widths such as 512,512") from None
+
+
+# -- database ---------------------------------------------------------------------------------
+
+def cmd_database(args) -> int:
+    from . import data, database, skeleton
+    cfg = skeleton.load_config(args.skeleton) if args.skeleton else skeleton.SkeletonConfig()
+    files = data.demo_files(args.data) if args.demo_takes else data.resolve_inputs(args.inputs, args.data)
+    if not files:
+        raise UserError("no BVH files: give files or folders, or --demo-takes")
+    fps = None if args.fps == "native" else float(args.fps)
+    t = time.time()
+    db = database.build([str(f) for f in files], cfg, target_fps=fps, mirror=args.mirror, trim=not args.no_trim,
+                        max_frames=args.max_frames, log=_log)
+    if not np.all(np.isfinite(db.x)) or not np.all(np.isfinite(db.y)):
+        raise UserError("the database has NaN or infinite values (a degenerate clip?)")
+    db.save(args.out)
+    _log(f"database: {db.frames} frames in {len(db.clips)} clips, {db.joints} joints, x {db.x.shape[1]}, "
+         f"y {db.y.shape[1]} -> {args.out} ({time.time() - t:.1f}s)")
+    return 0
+
+
+# -- fit --------------------------------------------------------------------------------------
+
+def cmd_fit(args) -> int:
+    from . import fit
+    from .database import Database
+    db = Database.load(args.database)
+    cfg = fit.FitConfig(iterations=args.iterations, batch=args.batch, lr=args.lr, weight_decay=args.weight_decay,
+                        lr_decay=args.lr_decay, decay_every=args.decay_every, latent=args.latent,
+                        compressor_hidden=_widths(args.compressor), decompressor_hidden=_widths(args.decompressor),
+                        fk_loss=not args.no_fk, seed=args.seed, threads=args.threads,
+                        checkpoint_every=args.checkpoint_every)
+    if cfg.iterations <= 0 or cfg.batch <= 0 or cfg.latent <= 0:
+        raise UserError("--iterations, --batch and --latent must be positive")
+    trainer = fit.Trainer(db, cfg, Path(args.out), log=_log)
+    if args.resume:
+        trainer.resume(Path(args.resume))
+        _log(f"fit: resumed at iteration {trainer.iteration}")
+    result = trainer.run()
+    z = trainer.encode_all()
+    np.save(Path(args.out) / "latent.npy", z)
+    fit.write_summary(args.out, {**result, "config": cfg.__dict__, "database": str(args.database),
+                                 "frames": db.frames, "iterations_per_second": result["iterations"] / max(result["seconds"], 1e-9)})
+    _log(f"fit: {result['iterations']} iterations in {result['seconds'] / 60:.1f} min -> {args.out}/checkpoint.pt")
+    if not args.no_plot:
+        from . import plots
+        plots.loss_curve(Path(args.out) / "loss.csv", Path(args.out) / "loss.png")
+        _log(f"fit: loss curve -> {args.out}/loss.png")
+    return 0
+
+
+# -- export -----------------------------------------------------------------------------------
+
+def cmd_export(args) -> int:
+    from . import export, fit, lmmfile
+    from .database import Database
+    db = Database.load(args.database)
+    ck = fit.load_checkpoint(Path(args.fit) / "checkpoint.pt" if Path(args.fit).is_dir() else args.fit)
+    fit_dir = Path(args.fit) if Path(args.fit).is_dir() else Path(args.fit).parent
+    if ck["names"] != db.names:
+        raise UserError(f"{args.fit} was trained on another skeleton than {args.database}")
+    latent_path = fit_dir / "latent.npy"
+    if latent_path.exists():
+        z = np.load(latent_path)
+    else:
+        trainer = fit.Trainer(db, fit.FitConfig(**ck["config"]), fit_dir, log=_log)
+        trainer.resume(fit_dir / "checkpoint.pt")
+        z = trainer.encode_all()
+    if z.shape[0] != db.frames:
+        raise UserError(f"{latent_path} has {z.shape[0]} latents for {db.frames} frames")
+    nets = export.networks_from_checkpoint(ck, z.shape[1])
+    networks = [nets["decompressor"]] + ([nets["compressor"]] if args.with_compressor else [])
+    meta = {"seed": ck["config"]["seed"], "iterations": ck["iteration"], "database": Path(args.database).name,
+            "fps": db.fps, "units": db.info.get("units", ""), "mirrored": db.info.get("mirrored", "")}
+    x_t, z_t = None, None
+    if args.x_dtype != "f32" or args.z_dtype != "f32" or args.int8:
+        from . import quantise
+        networks, x_t, z_t, notes = quantise.export_options(networks, db, z, args)
+        meta.update(notes)
+    out = Path(args.out)
+    n1 = lmmfile.write(out / "model.lmm", export.model_file(db, networks, z, meta, x_t, z_t))
+    n2 = lmmfile.write(out / "raw.lmm", export.raw_file(db, meta))
+    _log(f"export: {out / 'model.lmm'} ({n1} bytes), {out / 'raw.lmm'} ({n2} bytes)")
+    return 0
+
+
+# -- evaluate ---------------------------------------------------------------------------------
+
+def cmd_evaluate(args) -> int:
+    from . import evaluate, lmmfile
+    model = lmmfile.read(args.model)
+    raw = lmmfile.read(args.raw)
+    t = time.time()
+    s = evaluate.summary(model, raw)
+    s["seconds"] = round(time.time() - t, 2)
+    if args.json:
+        print(json.dumps(s))
+    else:
+        for k, v in s.items():
+            print(f"{k:28s} {v:.4f}" if isinstance(v, float) else f"{k:28s} {v}")
+    if args.figure:
+        from . import plots
+        y_true = raw.database.y.dequantised()
+        y_pred = evaluate.decompress_all(model)
+        frames = [int(f) for f in np.linspace(0, raw.database.frames - 1, 6)[1:-1]]
+        pos, _ = evaluate.pose_errors(y_pred, y_true, model.skeleton.parents)
+        frames.append(int(np.argmax(pos.reshape(raw.database.frames, -1).max(1))))
+        plots.skeletons(y_true, y_pred, model.skeleton.parents, frames, args.figure,
+                        title=f"original (top) and reconstructed (bottom); last: worst frame "
+                              f"({pos.max():.1f} cm)")
+        _log(f"evaluate: figure -> {args.figure}")
+    return 0
+
+
+# -- plot, bvh --------------------------------------------------------------------------------
+
+def cmd_plot(args) -> int:
+    from . import plots
+    path = Path(args.fit)
+    csv_path = path / "loss.csv" if path.is_dir() else path
+    if not csv_path.exists():
+        raise UserError(f"{csv_path}: no loss log")
+    out = args.out or str(csv_path.with_suffix(".png"))
+    plots.loss_curve(csv_path, out)
+    _log(f"plot: {out}")
+    return 0
+
+
+def cmd_bvh(args) -> int:
+    from . import bvhexport, evaluate, lmmfile
+    model = lmmfile.read(args.model)
+    db = model.database
+    if db is None or not db.clips:
+        raise UserError(f"{args.model} has no database clips")
+    if not 0 <= args.clip < len(db.clips):
+        raise UserError(f"--clip {args.clip}: the model has clips 0 .. {len(db.clips) - 1}")
+    name, start, end = db.clips[args.clip]
+    a = start + (args.start or 0)
+    b = min(end, start + args.end) if args.end else end
+    if not start <= a < b:
+        raise UserError(f"frames [{args.start}, {args.end}) are not inside clip {args.clip} ({end - start} frames)")
+    if args.raw:
+        raw = lmmfile.read(args.raw)
+        y = raw.database.y.dequantised()[a:b]
+    else:
+        net = model.network("decompressor")
+        y = evaluate.evaluate_network(net, np.concatenate([db.x.dequantised()[a:b], db.z.dequantised()[a:b]], 1))
+    bvhexport.write(args.out, model.skeleton, y)
+    _log(f"bvh: clip {args.clip} '{name}' frames [{a - start}, {b - start}) -> {args.out}")
+    return 0
 
 
 def add_verbs(sub) -> None:
-    return None
+    d = sub.add_parser("database", help="BVH files -> matching database (x, y per frame)",
+                       description="Read BVH files and build the matching database (.npz).")
+    d.add_argument("inputs", nargs="*", help="BVH files, folders or globs (relative to the data folder too)")
+    d.add_argument("--out", required=True, help="output .npz")
+    d.add_argument("--data", help="data folder (default $LMM_DATA or ../shared/mocap)")
+    d.add_argument("--demo-takes", action="store_true", help="the demo's LaFAN1 locomotion takes")
+    d.add_argument("--skeleton", help="TOML skeleton file (joint roles, units, mirror pairs)")
+    d.add_argument("--fps", default="60", help="resample to this rate, or 'native' (default 60)")
+    d.add_argument("--mirror", action="store_true", help="add left/right mirrored copies")
+    d.add_argument("--no-trim", action="store_true", help="keep leading/trailing T-poses")
+    d.add_argument("--max-frames", type=int, help="read at most this many frames per file")
+    d.set_defaults(func=cmd_database)
+
+    f = sub.add_parser("fit", help="train the Compressor and Decompressor",
+                       description="Train the Compressor and Decompressor on a database.")
+    f.add_argument("database", help=".npz from 'database'")
+    f.add_argument("--out", required=True, help="output folder (checkpoint.pt, loss.csv, loss.png, latent.npy)")
+    f.add_argument("--iterations", type=int, default=40000)
+    f.add_argument("--batch", type=int, default=32)
+    f.add_argument("--lr", type=float, default=1e-3)
+    f.add_argument("--weight-decay", type=float, default=1e-3)
+    f.add_argument("--lr-decay", type=float, default=0.99, help="multiply the lr by this every --decay-every")
+    f.add_argument("--decay-every", type=int, default=1000, help="iterations between lr decays (default 1000)")
+    f.add_argument("--latent", type=int, default=32)
+    f.add_argument("--compressor", default="512,512,512", help="hidden widths (default 512,512,512)")
+    f.add_argument("--decompressor", default="512", help="hidden widths (default 512)")
+    f.add_argument("--no-fk", action="store_true", help="turn off the forward-kinematics loss terms")
+    f.add_argument("--seed", type=int, default=1234)
+    f.add_argument("--threads", type=int, default=1, help="torch threads (default 1: fastest at batch 32)")
+    f.add_argument("--checkpoint-every", type=int, default=5000)
+    f.add_argument("--resume", help="checkpoint to continue from (up to --iterations in all)")
+    f.add_argument("--no-plot", action="store_true", help="do not write loss.png")
+    f.set_defaults(func=cmd_fit)
+
+    e = sub.add_parser("export", help="write model.lmm and raw.lmm",
+                       description="Write model.lmm (networks + x, z) and raw.lmm (x, y) from a fit.")
+    e.add_argument("database", help=".npz from 'database'")
+    e.add_argument("fit", help="the fit's output folder (or its checkpoint.pt)")
+    e.add_argument("--out", required=True, help="output folder")
+    e.add_argument("--with-compressor", action="store_true", help="also store the Compressor")
+    e.add_argument("--int8", action="store_true", help="int8 weights (post-training quantisation)")
+    e.add_argument("--x-dtype", default="f32", choices=["f32", "f16", "i8"], help="storage of x in the database")
+    e.add_argument("--z-dtype", default="f32", choices=["f32", "f16", "i8", "i4"], help="storage of z in the database")
+    e.set_defaults(func=cmd_export)
+
+    v = sub.add_parser("evaluate", help="error and bytes of a model against its raw database",
+                       description="Decompress every frame, run FK and compare with the raw database.")
+    v.add_argument("model")
+    v.add_argument("raw")
+    v.add_argument("--json", action="store_true", help="print one JSON object")
+    v.add_argument("--figure", help="also write a PNG of original vs reconstructed skeletons")
+    v.set_defaults(func=cmd_evaluate)
+
+    p = sub.add_parser("plot", help="loss-curve PNG of a fit", description="Plot a fit's loss.csv.")
+    p.add_argument("fit", help="fit folder or loss.csv")
+    p.add_argument("--out", help="PNG path (default next to loss.csv)")
+    p.set_defaults(func=cmd_plot)
+
+    b = sub.add_parser("bvh", help="BVH of a clip's reconstructed motion",
+                       description="Write a clip's decompressed (or, with --raw, original) motion as BVH.")
+    b.add_argument("model")
+    b.add_argument("--clip", type=int, required=True)
+    b.add_argument("--start", type=int, help="first frame within the clip")
+    b.add_argument("--end", type=int, help="one past the last frame within the clip")
+    b.add_argument("--raw", help="write the raw database's motion instead (the original)")
+    b.add_argument("--out", required=True)
+    b.set_defaults(func=cmd_bvh)

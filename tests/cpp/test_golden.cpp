@@ -1,0 +1,78 @@
+// Trainer golden vectors: the runtime reproduces PyTorch's outputs for a model the real exporter
+// wrote, and the trainer's forward kinematics of pose vectors.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "test_util.h"
+
+using namespace lmm;
+
+TEST(Golden, RuntimeReproducesPyTorchOnEveryPath) {
+  ASSERT_FALSE(test::golden_dir().empty()) << "LMM_GOLDEN_DIR is not set (ctest's golden fixture sets it)";
+  const std::string base = test::golden_dir() + "/torch_decompressor";
+  const std::vector<float> in = test::read_floats(base + ".in.f32");
+  const std::vector<float> outnorm = test::read_floats(base + ".outnorm.f32");
+  const std::vector<float> ystd = test::read_floats(base + ".ystd.f32");
+  ASSERT_FALSE(in.empty());
+  for (KernelPath path : available_kernel_paths()) {
+    SCOPED_TRACE(kernel_path_name(path));
+    LoadOptions o;
+    o.kernel_path = path;
+    auto m = Model::load_file(base + ".lmm", o);
+    ASSERT_TRUE(m.ok()) << m.status().message();
+    const std::size_t xs = m->feature_size(), zs = m->latent_size(), ys = m->pose_size();
+    ASSERT_EQ(ystd.size(), ys);
+    const std::size_t rows = in.size() / (xs + zs);
+    ASSERT_EQ(outnorm.size(), rows * ys);
+    const std::vector<float> mean = test::read_floats(base + ".out.f32");
+    Workspace ws(*m, rows);
+    std::vector<float> x, z, y(rows * ys);
+    for (std::size_t r = 0; r < rows; ++r) {
+      x.insert(x.end(), in.begin() + static_cast<std::ptrdiff_t>(r * (xs + zs)), in.begin() + static_cast<std::ptrdiff_t>(r * (xs + zs) + xs));
+      z.insert(z.end(), in.begin() + static_cast<std::ptrdiff_t>(r * (xs + zs) + xs), in.begin() + static_cast<std::ptrdiff_t>((r + 1) * (xs + zs)));
+    }
+    ASSERT_TRUE(decompress_batch(*m, rows, x, z, ws, y).ok());
+    std::vector<float> single(ys);
+    for (std::size_t r = 0; r < rows; ++r) {
+      ASSERT_TRUE(decompress(*m, Span<const float>(x.data() + r * xs, xs), Span<const float>(z.data() + r * zs, zs), ws, single).ok());
+      for (std::size_t k = 0; k < ys; ++k) {
+        // In normalised units: (y - torch_y) / std, where torch_y = torch_norm * std + mean.
+        const float torch_y = mean[r * ys + k];
+        EXPECT_NEAR((y[r * ys + k] - torch_y) / ystd[k], 0.0f, 1e-4f) << "batch row " << r << " output " << k;
+        EXPECT_NEAR((single[k] - torch_y) / ystd[k], 0.0f, 1e-4f) << "row " << r << " output " << k;
+      }
+    }
+  }
+}
+
+TEST(Golden, DecodePoseMatchesTheTrainersForwardKinematics) {
+  const std::string base = test::golden_dir() + "/pose_fk";
+  auto m = Model::load_file(base + ".lmm");
+  ASSERT_TRUE(m.ok()) << m.status().message();
+  const std::vector<float> y = test::read_floats(base + ".y.f32");
+  const std::vector<float> gpos = test::read_floats(base + ".gpos.f32");
+  const std::vector<float> grot = test::read_floats(base + ".grot.f32");
+  const std::size_t ys = m->pose_size(), joints = m->skeleton().joint_count();
+  ASSERT_GT(joints, 5u);
+  const std::size_t rows = y.size() / ys;
+  ASSERT_EQ(gpos.size(), rows * joints * 3);
+  ASSERT_EQ(grot.size(), rows * joints * 4);
+  Pose pose(m->skeleton());
+  for (std::size_t r = 0; r < rows; ++r) {
+    ASSERT_TRUE(decode_pose(*m, Span<const float>(y.data() + r * ys, ys), pose).ok());
+    for (std::size_t j = 0; j < joints; ++j) {
+      const float* p = &gpos[(r * joints + j) * 3];
+      EXPECT_NEAR(pose.global_positions[j].x, p[0], 2e-5f);
+      EXPECT_NEAR(pose.global_positions[j].y, p[1], 2e-5f);
+      EXPECT_NEAR(pose.global_positions[j].z, p[2], 2e-5f);
+      Quat q = pose.global_rotations[j];
+      if (q.w < 0) q = Quat{-q.w, -q.x, -q.y, -q.z};
+      const float* e = &grot[(r * joints + j) * 4];
+      EXPECT_NEAR(q.w, e[0], 2e-5f) << "frame " << r << " joint " << j;
+      EXPECT_NEAR(q.x, e[1], 2e-5f);
+      EXPECT_NEAR(q.y, e[2], 2e-5f);
+      EXPECT_NEAR(q.z, e[3], 2e-5f);
+    }
+  }
+}

@@ -1,0 +1,294 @@
+"""Training the Compressor and Decompressor together, with the loss of the reference study:
+L1 on y, on the forward-kinematics character-space pose q, and on their finite-difference
+velocities over consecutive frames, plus the L1 + L2 + velocity regulariser on z."""
+from __future__ import annotations
+
+import csv
+import json
+import math
+import os
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .database import Database
+from .errors import UserError
+
+# Loss weights of the reference implementation (train_decompressor.py).
+WEIGHTS = {
+    "loc_pos": 75.0, "loc_txy": 10.0, "loc_vel": 10.0, "loc_ang": 1.25, "loc_rvel": 2.0, "loc_rang": 2.0,
+    "contacts": 1.0,
+    "chr_pos": 15.0, "chr_txy": 5.0, "chr_vel": 2.0, "chr_ang": 0.75,
+    "lvel_pos": 10.0, "lvel_rot": 1.75, "cvel_pos": 2.0, "cvel_rot": 0.75,
+    "sreg": 0.1, "lreg": 0.1, "vreg": 0.01,
+}
+FK_TERMS = ("chr_pos", "chr_txy", "chr_vel", "chr_ang", "cvel_pos", "cvel_rot")
+
+
+@dataclass
+class FitConfig:
+    iterations: int = 40000
+    batch: int = 32
+    window: int = 2
+    lr: float = 1e-3
+    weight_decay: float = 1e-3
+    lr_decay: float = 0.99
+    decay_every: int = 1000
+    latent: int = 32
+    compressor_hidden: list = field(default_factory=lambda: [512, 512, 512])
+    decompressor_hidden: list = field(default_factory=lambda: [512])
+    fk_loss: bool = True
+    seed: int = 1234
+    threads: int = 1  # measured: 54 it/s on 1 thread, 25 on 2 (small matrices)
+    checkpoint_every: int = 5000
+    log_every: int = 100
+
+
+def configure_threads(threads: int) -> None:
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    import torch
+    torch.set_num_threads(max(1, threads))
+
+
+def group_std(v: np.ndarray, groups: list, floor: float = 1e-3) -> np.ndarray:
+    """One standard deviation per group of dimensions (the reference normalises each kind of
+    value together, so near-constant dimensions such as bone lengths are not blown up)."""
+    std = np.empty(v.shape[1], np.float64)
+    centred = v - v.mean(axis=0)
+    for s in groups:
+        std[s] = math.sqrt(float(np.mean(np.square(centred[:, s])))) + floor
+    return std.astype(np.float32)
+
+
+def pose_groups(joints: int) -> list:
+    s = joints - 1
+    o, out = 0, []
+    for size in (3 * s, 6 * s, 3 * s, 3 * s, 3, 3, 2):
+        out.append(slice(o, o + size))
+        o += size
+    return out
+
+
+def q_groups(joints: int) -> list:
+    s = joints - 1
+    o, out = 0, []
+    for size in (3 * s, 6 * s, 3 * s, 3 * s):
+        out.append(slice(o, o + size))
+        o += size
+    return out
+
+
+def feature_groups(x_layout) -> list:
+    return [slice(o, o + n) for _, o, n in x_layout.segments]
+
+
+class Trainer:
+    def __init__(self, db: Database, cfg: FitConfig, out_dir: Path, log=print):
+        import torch
+        from . import layouts, nets, torchfk
+        configure_threads(cfg.threads)
+        torch.manual_seed(cfg.seed)
+        self.torch = torch
+        self.db, self.cfg, self.out, self.log = db, cfg, Path(out_dir), log
+        self.out.mkdir(parents=True, exist_ok=True)
+        self.fk = torchfk.PoseFK(db.parents)
+        self.x_layout = layouts.feature_layout()
+        J = db.joints
+        if db.y.shape[1] != layouts.pose_layout(J).size:
+            raise UserError(f"the database's pose vectors have {db.y.shape[1]} values, expected "
+                            f"{layouts.pose_layout(J).size} for {J} joints")
+        self.Y = torch.as_tensor(db.y, dtype=torch.float32)
+        self.X = torch.as_tensor(db.x, dtype=torch.float32)
+        with torch.no_grad():
+            self.Q = torch.cat([self.fk.character_vector(self.Y[i:i + 8192]) for i in range(0, len(self.Y), 8192)])
+        y_np, q_np = db.y.astype(np.float64), self.Q.numpy().astype(np.float64)
+        self.norm = {
+            "x_mean": db.x.mean(0).astype(np.float32), "x_std": group_std(db.x, feature_groups(self.x_layout)),
+            "y_mean": db.y.mean(0).astype(np.float32), "y_std": group_std(y_np, pose_groups(J)),
+            "q_mean": q_np.mean(0).astype(np.float32), "q_std": group_std(q_np, q_groups(J)),
+        }
+        clip = db.clip_of_frame()
+        w = cfg.window
+        ok = np.nonzero(clip[:len(clip) - w + 1] == clip[w - 1:])[0] if len(clip) >= w else np.array([], np.int64)
+        if len(ok) == 0:
+            raise UserError(f"the database has no run of {w} consecutive frames inside one clip")
+        self.starts = ok
+        self.compressor = nets.compressor(db.y.shape[1] + self.Q.shape[1], cfg.latent, cfg.compressor_hidden)
+        self.decompressor = nets.decompressor(db.x.shape[1], cfg.latent, db.y.shape[1], cfg.decompressor_hidden)
+        params = list(self.compressor.parameters()) + list(self.decompressor.parameters())
+        self.optimizer = torch.optim.AdamW(params, lr=cfg.lr, amsgrad=True, weight_decay=cfg.weight_decay)
+        self.scheduler = torch.optim.lr_scheduler.ExponentialLR(self.optimizer, gamma=cfg.lr_decay)
+        self.rng = np.random.default_rng(cfg.seed)
+        self.iteration = 0
+        self.elapsed = 0.0
+        t = lambda k: torch.as_tensor(self.norm[k])
+        self.t_norm = {k: t(k) for k in self.norm}
+        self.weights = dict(WEIGHTS)
+        if not cfg.fk_loss:
+            for k in FK_TERMS:
+                self.weights[k] = 0.0
+
+    # -- checkpoints ---------------------------------------------------------------------------
+    def state(self) -> dict:
+        return {"iteration": self.iteration, "elapsed": self.elapsed, "config": asdict(self.cfg),
+                "compressor": self.compressor.state_dict(), "decompressor": self.decompressor.state_dict(),
+                "optimizer": self.optimizer.state_dict(), "scheduler": self.scheduler.state_dict(),
+                "rng": self.rng.bit_generator.state, "torch_rng": self.torch.get_rng_state(),
+                "norm": self.norm, "names": self.db.names, "parents": np.asarray(self.db.parents).tolist()}
+
+    def save_checkpoint(self, path: Path | None = None) -> Path:
+        path = path or self.out / "checkpoint.pt"
+        tmp = path.with_name(path.name + ".tmp")
+        self.torch.save(self.state(), tmp)
+        tmp.replace(path)
+        return path
+
+    def resume(self, path: Path) -> None:
+        try:
+            s = self.torch.load(path)
+        except (OSError, RuntimeError) as e:
+            raise UserError(f"{path}: cannot read checkpoint ({e})") from None
+        if s["names"] != self.db.names:
+            raise UserError(f"{path}: the checkpoint was trained on another skeleton")
+        for key in ("latent", "compressor_hidden", "decompressor_hidden", "window"):
+            if s["config"][key] != getattr(self.cfg, key):
+                raise UserError(f"{path}: the checkpoint has {key}={s['config'][key]}, this run {getattr(self.cfg, key)}")
+        self.compressor.load_state_dict(s["compressor"])
+        self.decompressor.load_state_dict(s["decompressor"])
+        self.optimizer.load_state_dict(s["optimizer"])
+        self.scheduler.load_state_dict(s["scheduler"])
+        self.rng.bit_generator.state = s["rng"]
+        self.torch.set_rng_state(s["torch_rng"])
+        self.iteration = int(s["iteration"])
+        self.elapsed = float(s["elapsed"])
+        self.norm = s["norm"]
+        self.t_norm = {k: self.torch.as_tensor(v) for k, v in self.norm.items()}
+
+    # -- the loss ------------------------------------------------------------------------------
+    def losses(self, idx: np.ndarray) -> dict:
+        torch = self.torch
+        n = self.t_norm
+        B, W = idx.shape
+        flat = torch.as_tensor(idx.reshape(-1))
+        Yg, Qg, Xg = self.Y[flat], self.Q[flat], self.X[flat]
+        Z = self.compressor(torch.cat([(Yg - n["y_mean"]) / n["y_std"], (Qg - n["q_mean"]) / n["q_std"]], dim=-1))
+        Yt = self.decompressor(torch.cat([(Xg - n["x_mean"]) / n["x_std"], Z], dim=-1)) * n["y_std"] + n["y_mean"]
+        pg, pt = self.fk.split(Yg), self.fk.split(Yt)
+        dt = self.db.fps
+        L = {}
+
+        def l1(a, b):
+            return torch.mean(torch.abs(a - b))
+        L["loc_pos"] = l1(pg["pos"], pt["pos"])
+        L["loc_txy"] = l1(pg["txy"], pt["txy"])
+        L["loc_vel"] = l1(pg["vel"], pt["vel"])
+        L["loc_ang"] = l1(pg["ang"], pt["ang"])
+        L["loc_rvel"] = l1(pg["rvel"], pt["rvel"])
+        L["loc_rang"] = l1(pg["rang"], pt["rang"])
+        L["contacts"] = l1(pg["contacts"], pt["contacts"])
+
+        def frames(v):
+            return v.reshape((B, W) + v.shape[1:])
+
+        def dvel(v):
+            v = frames(v)
+            return (v[:, 1:] - v[:, :-1]) * dt
+        L["lvel_pos"] = l1(dvel(pg["pos"]), dvel(pt["pos"]))
+        L["lvel_rot"] = l1(dvel(pg["txy"]), dvel(pt["txy"]))
+        if self.cfg.fk_loss:
+            gg = {"pos": Qg[:, :0]}  # placeholders replaced below
+            s = self.db.joints - 1
+            gg = {"pos": Qg[:, :3 * s].reshape(-1, s, 3), "txy": Qg[:, 3 * s:9 * s].reshape(-1, s, 3, 2),
+                  "vel": Qg[:, 9 * s:12 * s].reshape(-1, s, 3), "ang": Qg[:, 12 * s:15 * s].reshape(-1, s, 3)}
+            gt = self.fk(Yt)
+            gt_txy = gt["rot"][..., :2]
+            L["chr_pos"] = l1(gg["pos"], gt["pos"])
+            L["chr_txy"] = l1(gg["txy"], gt_txy)
+            L["chr_vel"] = l1(gg["vel"], gt["vel"])
+            L["chr_ang"] = l1(gg["ang"], gt["ang"])
+            L["cvel_pos"] = l1(dvel(gg["pos"]), dvel(gt["pos"]))
+            L["cvel_rot"] = l1(dvel(gg["txy"]), dvel(gt_txy))
+        L["sreg"] = torch.mean(torch.abs(Z))
+        L["lreg"] = torch.mean(torch.square(Z))
+        L["vreg"] = torch.mean(torch.abs(dvel(Z)))
+        L["total"] = sum(self.weights[k] * v for k, v in L.items())
+        return L
+
+    def sample(self) -> np.ndarray:
+        s = self.rng.choice(self.starts, size=self.cfg.batch)
+        return s[:, None] + np.arange(self.cfg.window)[None, :]
+
+    # -- the loop ------------------------------------------------------------------------------
+    def run(self, iterations: int | None = None) -> dict:
+        torch = self.torch
+        total = iterations or self.cfg.iterations
+        log_path = self.out / "loss.csv"
+        new_log = self.iteration == 0 or not log_path.exists()
+        f = open(log_path, "w" if new_log else "a", newline="")
+        writer = csv.writer(f)
+        keys = ["total", *WEIGHTS.keys()]
+        if new_log:
+            writer.writerow(["iteration", "seconds", "lr", *keys])
+        t_start = time.time() - self.elapsed
+        t_print = 0.0
+        running = None
+        self.compressor.train()
+        self.decompressor.train()
+        try:
+            while self.iteration < total:
+                L = self.losses(self.sample())
+                self.optimizer.zero_grad(set_to_none=True)
+                L["total"].backward()
+                self.optimizer.step()
+                self.iteration += 1
+                if self.iteration % self.cfg.decay_every == 0:
+                    self.scheduler.step()
+                value = float(L["total"])
+                if not math.isfinite(value):
+                    raise UserError(f"the loss became {value} at iteration {self.iteration}; lower --lr")
+                running = value if running is None else 0.98 * running + 0.02 * value
+                self.elapsed = time.time() - t_start
+                if self.iteration % self.cfg.log_every == 0:
+                    writer.writerow([self.iteration, f"{self.elapsed:.2f}", f"{self.scheduler.get_last_lr()[0]:.6g}",
+                                     *[f"{float(L[k]):.6g}" if k in L else "" for k in keys]])
+                if time.time() - t_print > 10 or self.iteration == total:
+                    t_print = time.time()
+                    rate = self.iteration / max(self.elapsed, 1e-9)
+                    eta = (total - self.iteration) / max(rate, 1e-9)
+                    self.log(f"fit: {self.iteration}/{total} ({rate:.1f} it/s, {self.elapsed / 60:.1f} min, "
+                             f"eta {eta / 60:.1f} min) loss {running:.4f} "
+                             f"fk pos {float(L.get('chr_pos', L['loc_pos'])) * 100:.2f} cm")
+                if self.iteration % self.cfg.checkpoint_every == 0:
+                    self.save_checkpoint()
+                    f.flush()
+        finally:
+            f.close()
+        self.save_checkpoint()
+        return {"iterations": self.iteration, "seconds": self.elapsed}
+
+    def encode_all(self) -> np.ndarray:
+        """z for every frame of the database."""
+        torch = self.torch
+        n = self.t_norm
+        self.compressor.eval()
+        out = []
+        with torch.no_grad():
+            for i in range(0, len(self.Y), 8192):
+                Yg, Qg = self.Y[i:i + 8192], self.Q[i:i + 8192]
+                out.append(self.compressor(torch.cat([(Yg - n["y_mean"]) / n["y_std"],
+                                                      (Qg - n["q_mean"]) / n["q_std"]], dim=-1)).numpy())
+        return np.concatenate(out).astype(np.float32)
+
+
+def load_checkpoint(path):
+    import torch
+    try:
+        return torch.load(path)
+    except (OSError, RuntimeError) as e:
+        raise UserError(f"{path}: cannot read checkpoint ({e})") from None
+
+
+def write_summary(out: Path, info: dict) -> None:
+    (Path(out) / "fit.json").write_text(json.dumps(info, indent=2))
