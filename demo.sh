@@ -1,12 +1,73 @@
 #!/usr/bin/env bash
-# ./run demo: the main job, end to end. Called by ./run (which builds first).
+# ./run demo: the whole chain on LaFAN1: database, fit, export, evaluate (Python), compare
+# (C++), a BVH of a reconstruction, and the benchmarks. Called by ./run, which builds first.
 set -euo pipefail
-if [ "${1:-}" = "--help" ]; then
-  echo "usage: ./run demo"
-  echo "  writes a model with the trainer's test exporter and describes it with 'lmm info'"
-  exit 0
-fi
-OUT="${LMM_DEMO_OUT:-$BUILD/demo}"
+
+usage() {
+  cat <<USAGE
+usage: ./run demo [--data DIR] [--out DIR] [--iterations N] [--long] [--no-bench] [--reuse]
+
+  --data DIR      motion capture folder with lafan1/ (default \$LMM_DATA or ../shared/mocap)
+  --out DIR       where everything goes (default build/demo)
+  --iterations N  training iterations (default 40000: about 13 minutes on 2 cores)
+  --long          the longer schedule (200000 iterations, about an hour)
+  --no-bench      skip the benchmark suite at the end
+  --reuse         keep an existing database and fit in --out instead of recomputing them
+USAGE
+}
+
+DATA_ARGS=()
+OUT="$BUILD/demo"
+ITER=40000
+DECAY=200
+BENCH=1
+REUSE=0
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --data) DATA_ARGS=(--data "$2"); shift 2 ;;
+    --out) OUT="$2"; shift 2 ;;
+    --iterations) ITER="$2"; shift 2 ;;
+    --long) ITER=200000; DECAY=1000; shift ;;
+    --no-bench) BENCH=0; shift ;;
+    --reuse) REUSE=1; shift ;;
+    -h|--help) usage; exit 0 ;;
+    *) usage >&2; echo "demo: unknown argument '$1'" >&2; exit 2 ;;
+  esac
+done
 mkdir -p "$OUT"
-"$PY" -m lmm_train random-model "$OUT/random.lmm" --frames 1000
-"$LMM_BIN" info "$OUT/random.lmm"
+step() { printf '\n\033[1m==> %s\033[0m\n' "$*" >&2; }
+T0=$(date +%s)
+
+if [ "$REUSE" = 0 ] || [ ! -f "$OUT/db.npz" ]; then
+  step "1/6 database: LaFAN1 locomotion takes (walk4, obstacles, multipleActions; subjects 1-4), mirrored, 60 Hz"
+  "$PY" -m lmm_train database --demo-takes --mirror "${DATA_ARGS[@]+"${DATA_ARGS[@]}"}" --out "$OUT/db.npz"
+fi
+if [ "$REUSE" = 0 ] || [ ! -f "$OUT/fit/checkpoint.pt" ]; then
+  step "2/6 fit: $ITER iterations (lr decay 0.99 every $DECAY)"
+  T1=$(date +%s)
+  "$PY" -m lmm_train fit "$OUT/db.npz" --out "$OUT/fit" --iterations "$ITER" --decay-every "$DECAY"
+  echo "fit took $(( $(date +%s) - T1 )) s" >&2
+fi
+step "3/6 export: model.lmm (decompressor + x, z) and raw.lmm (x, y)"
+"$PY" -m lmm_train export "$OUT/db.npz" "$OUT/fit" --out "$OUT"
+step "4/6 evaluate (trainer, Python)"
+"$PY" -m lmm_train evaluate "$OUT/model.lmm" "$OUT/raw.lmm" --json --figure "$OUT/figure.png" | tee "$OUT/evaluate.json"
+step "5/6 compare (runtime, C++)"
+"$LMM_BIN" compare "$OUT/model.lmm" "$OUT/raw.lmm" --json | tee "$OUT/compare.json"
+"$PY" - "$OUT/evaluate.json" "$OUT/compare.json" <<'PYEOF'
+import json, sys
+py, cpp = (json.load(open(p)) for p in sys.argv[1:3])
+worst = max(abs(py[k] - cpp[k]) for k in ("mean_joint_error_cm", "p95_joint_error_cm", "p99_joint_error_cm", "max_joint_error_cm"))
+ok = worst < 0.01 and py["frames"] == cpp["frames"] and py["compressed_bytes"] == cpp["compressed_bytes"]
+print(f"trainer and runtime {'agree' if ok else 'DISAGREE'}: largest difference {worst:.6f} cm (limit 0.01)")
+sys.exit(0 if ok else 1)
+PYEOF
+step "6/6 a reconstructed clip as BVH"
+"$LMM_BIN" decompress "$OUT/model.lmm" --clip 0 --out "$OUT/clip0_reconstructed.bvh"
+"$PY" -m lmm_train bvh "$OUT/model.lmm" --clip 0 --raw "$OUT/raw.lmm" --out "$OUT/clip0_original.bvh"
+if [ "$BENCH" = 1 ] && [ -x "$ROOT_DIR/run" ]; then
+  step "benchmarks (quick)"
+  "$ROOT_DIR/run" bench --quick --model "$OUT/model.lmm" --raw "$OUT/raw.lmm"
+fi
+echo >&2
+echo "demo finished in $(( $(date +%s) - T0 )) s; outputs in $OUT (figure.png, fit/loss.png, *.bvh, evaluate.json)" >&2

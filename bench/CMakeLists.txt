@@ -1,1 +1,38 @@
+find_package(benchmark CONFIG QUIET)
+if(NOT TARGET benchmark::benchmark)
+  message(STATUS "Google Benchmark not found: the benchmarks are not built (install libbenchmark-dev)")
+  return()
+endif()
+find_package(Eigen3 CONFIG QUIET)
 
+add_executable(lmm_bench bench_main.cpp peers.cpp limits_x86.cpp)
+target_include_directories(lmm_bench PRIVATE ${PROJECT_SOURCE_DIR}/lib)
+target_include_directories(lmm_bench SYSTEM PRIVATE ${LMM_GENERATED_DIR})
+target_link_libraries(lmm_bench PRIVATE lmm::lmm lmm_flatbuffers benchmark::benchmark)
+add_dependencies(lmm_bench lmm_schema_cpp)
+lmm_warnings(lmm_bench)
+# The peers get their best chance: -O3 and every instruction set of the build machine.
+# GCC 12 warns about _mm512_undefined_* in its own AVX-512 headers (a known false positive).
+set(LMM_GCC_AVX512_QUIRK $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized> $<$<CXX_COMPILER_ID:GNU>:-Wno-uninitialized>)
+set_source_files_properties(limits_x86.cpp PROPERTIES COMPILE_OPTIONS "${LMM_GCC_AVX512_QUIRK}")
+set(LMM_PEER_FLAGS -O3)
+if(NOT CMAKE_CROSSCOMPILING)
+  list(APPEND LMM_PEER_FLAGS -march=native)
+endif()
+set_source_files_properties(peers.cpp PROPERTIES COMPILE_OPTIONS "${LMM_PEER_FLAGS}")
+if(TARGET Eigen3::Eigen)
+  target_link_libraries(lmm_bench PRIVATE Eigen3::Eigen)
+  set_source_files_properties(peers.cpp PROPERTIES COMPILE_DEFINITIONS LMM_HAVE_EIGEN)
+  # Eigen's headers trip some of our warnings; they are not our code.
+  set_source_files_properties(peers.cpp PROPERTIES COMPILE_OPTIONS
+    "${LMM_PEER_FLAGS};-Wno-shadow;-Wno-old-style-cast;-Wno-cast-align;${LMM_GCC_AVX512_QUIRK}")
+endif()
+# The build's flags, recorded in every result file.
+string(JOIN " " LMM_BENCH_LIB_FLAGS ${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_${CMAKE_BUILD_TYPE}})
+string(JOIN " " LMM_BENCH_PEER_FLAGS ${LMM_PEER_FLAGS})
+configure_file(bench_config.h.in ${CMAKE_CURRENT_BINARY_DIR}/bench_config.h @ONLY)
+target_include_directories(lmm_bench PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
+
+add_executable(lmm_memory memory.cpp)
+target_link_libraries(lmm_memory PRIVATE lmm::lmm)
+lmm_warnings(lmm_memory)

@@ -113,6 +113,7 @@ int command_decompress(const std::vector<std::string>& args) {
     std::fprintf(stderr, "lmm decompress: cannot write %s\n", out.c_str());
     return 1;
   }
+  std::fprintf(f, "HIERARCHY\n");
   write_joint(f, s, 0, 0);
   std::vector<std::size_t> order;
   depth_first(s, 0, &order);

@@ -35,8 +35,12 @@ struct Pose {
   std::size_t joint_count() const noexcept { return local_rotations.size(); }
 };
 
-// Decodes y (pose_size values laid out as the model's y layout says) into `pose`.
+// Decodes y (pose_size values laid out as the model's y layout says) into `pose`: local
+// transforms, then global ones by forward kinematics.
 Status decode_pose(const Model& model, Span<const float> y, Pose& pose);
+// Only the local transforms and velocities (what an animation system blends); the global
+// fields of `pose` are left as they were.
+Status decode_local_pose(const Model& model, Span<const float> y, Pose& pose);
 
 // Global transforms from the local ones; parents[j] < j.
 void forward_kinematics(Span<const int> parents, Pose& pose) noexcept;

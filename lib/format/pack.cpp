@@ -10,13 +10,13 @@ namespace lmm::detail {
 
 std::size_t PackedNetwork::bytes() const noexcept {
   std::size_t n = (output_mean.size() + output_std.size()) * sizeof(float);
-  for (const PackedDense& l : layers) n += (l.panels.size() + l.bias.size()) * sizeof(float);
+  for (const PackedDense& l : layers) n += (l.weights.size() + l.bias.size()) * sizeof(float);
   return n;
 }
 
 namespace {
 
-void pack_float_network(const fb::Network* net, PackedNetwork* out, bool skip_zero_inputs) {
+void pack_float_network(const fb::Network* net, PackedNetwork* out, bool skip_zero_inputs, std::uint32_t block_panels) {
   const flatbuffers::uoffset_t count = net->layers()->size();
   out->role = static_cast<NetworkRole>(net->role());
   out->inputs = net->layers()->Get(0)->inputs();
@@ -37,14 +37,17 @@ void pack_float_network(const fb::Network* net, PackedNetwork* out, bool skip_ze
     p.activation = static_cast<Activation>(d->activation());
     p.skip_zero_inputs =
         skip_zero_inputs && l > 0 && static_cast<Activation>(net->layers()->Get(l - 1)->activation()) == Activation::ReLU;
-    p.panels.assign(std::size_t(p.outputs_padded) * p.inputs, 0.0f);
+    p.block_panels = block_panels;
+    p.weights.assign(std::size_t(p.outputs_padded) * p.inputs, 0.0f);
     p.bias.assign(p.outputs_padded, 0.0f);
     const float* w = d->weight()->f32()->data();
     const bool first = l == 0, last = l + 1 == count;
     for (std::uint32_t o = 0; o < p.outputs; ++o) {
       const double scale = (last && fold_output) ? out_std[o] : 1.0;
       double bias = d->bias()->Get(o);
-      float* panel = p.panels.data() + std::size_t(o / kPanel) * p.inputs * kPanel + o % kPanel;
+      const std::uint32_t b = o / (block_panels * kPanel);
+      const std::uint32_t width = p.block_width(b);
+      float* column = p.weights.data() + std::size_t(b) * block_panels * kPanel * p.inputs + (o - b * block_panels * kPanel);
       for (std::uint32_t i = 0; i < p.inputs; ++i) {
         double wi = w[std::size_t(o) * p.inputs + i];
         if (first) {
@@ -52,7 +55,7 @@ void pack_float_network(const fb::Network* net, PackedNetwork* out, bool skip_ze
           wi /= in_std[i];
           bias -= wi * in_mean[i];
         }
-        panel[std::size_t(i) * kPanel] = static_cast<float>(wi * scale);
+        column[std::size_t(i) * width] = static_cast<float>(wi * scale);
       }
       p.bias[o] = static_cast<float>((last && fold_output) ? bias * scale + out_mean[o] : bias);
     }
@@ -75,7 +78,7 @@ Status pack_networks(Model::Impl& m, const LoadOptions& options) {
     for (const fb::Dense* d : *net->layers()) all_float = all_float && d->weight()->dtype() == fb::DType_F32;
     if (!all_float) continue;  // int8 networks are evaluated by the int8 kernels
     auto packed = std::make_unique<PackedNetwork>();
-    pack_float_network(net, packed.get(), options.skip_zero_inputs);
+    pack_float_network(net, packed.get(), options.skip_zero_inputs, m.kernels->block_panels);
     m.packed[role] = std::move(packed);
   }
   return Status::success();

@@ -185,18 +185,18 @@ namespace detail {
 const KernelSet* kernel_set(KernelPath path) noexcept {
   switch (path) {
     case KernelPath::Scalar: {
-      static const KernelSet set{path, &Kernels<ScalarArch>::dense_single, &Kernels<ScalarArch>::dense_batch};
+      static const KernelSet set{path, Kernels<ScalarArch>::block_panels, &Kernels<ScalarArch>::dense_single, &Kernels<ScalarArch>::dense_batch};
       return &set;
     }
 #if defined(LMM_HAVE_SSE2)
     case KernelPath::SSE2: {
-      static const KernelSet set{path, &Kernels<xsimd::sse2>::dense_single, &Kernels<xsimd::sse2>::dense_batch};
+      static const KernelSet set{path, Kernels<xsimd::sse2>::block_panels, &Kernels<xsimd::sse2>::dense_single, &Kernels<xsimd::sse2>::dense_batch};
       return &set;
     }
 #endif
 #if defined(LMM_HAVE_SSE41)
     case KernelPath::SSE41: {
-      static const KernelSet set{path, &Kernels<xsimd::sse4_1>::dense_single, &Kernels<xsimd::sse4_1>::dense_batch};
+      static const KernelSet set{path, Kernels<xsimd::sse4_1>::block_panels, &Kernels<xsimd::sse4_1>::dense_single, &Kernels<xsimd::sse4_1>::dense_batch};
       return &set;
     }
 #endif
@@ -204,8 +204,8 @@ const KernelSet* kernel_set(KernelPath path) noexcept {
     case KernelPath::AVX2:
     case KernelPath::AVXVNNI: {
       using K = Kernels<xsimd::fma3<xsimd::avx2>>;
-      static const KernelSet avx2{KernelPath::AVX2, &K::dense_single, &K::dense_batch};
-      static const KernelSet vnni{KernelPath::AVXVNNI, &K::dense_single, &K::dense_batch};
+      static const KernelSet avx2{KernelPath::AVX2, K::block_panels, &K::dense_single, &K::dense_batch};
+      static const KernelSet vnni{KernelPath::AVXVNNI, K::block_panels, &K::dense_single, &K::dense_batch};
       return path == KernelPath::AVX2 ? &avx2 : &vnni;
     }
 #endif
@@ -213,8 +213,8 @@ const KernelSet* kernel_set(KernelPath path) noexcept {
     case KernelPath::AVX512:
     case KernelPath::AVX512VNNI: {
       using K = Kernels<xsimd::avx512bw>;
-      static const KernelSet avx512{KernelPath::AVX512, &K::dense_single, &K::dense_batch};
-      static const KernelSet vnni{KernelPath::AVX512VNNI, &K::dense_single, &K::dense_batch};
+      static const KernelSet avx512{KernelPath::AVX512, K::block_panels, &K::dense_single, &K::dense_batch};
+      static const KernelSet vnni{KernelPath::AVX512VNNI, K::block_panels, &K::dense_single, &K::dense_batch};
       return path == KernelPath::AVX512 ? &avx512 : &vnni;
     }
 #endif
@@ -222,13 +222,13 @@ const KernelSet* kernel_set(KernelPath path) noexcept {
     case KernelPath::NEON:
     case KernelPath::NEONDOT: {
       using K = Kernels<xsimd::neon64>;
-      static const KernelSet neon{KernelPath::NEON, &K::dense_single, &K::dense_batch};
-      static const KernelSet dot{KernelPath::NEONDOT, &K::dense_single, &K::dense_batch};
+      static const KernelSet neon{KernelPath::NEON, K::block_panels, &K::dense_single, &K::dense_batch};
+      static const KernelSet dot{KernelPath::NEONDOT, K::block_panels, &K::dense_single, &K::dense_batch};
       return path == KernelPath::NEON ? &neon : &dot;
     }
 #elif defined(LMM_HAVE_NEON)
     case KernelPath::NEON: {
-      static const KernelSet set{path, &Kernels<xsimd::neon>::dense_single, &Kernels<xsimd::neon>::dense_batch};
+      static const KernelSet set{path, Kernels<xsimd::neon>::block_panels, &Kernels<xsimd::neon>::dense_single, &Kernels<xsimd::neon>::dense_batch};
       return &set;
     }
 #endif

@@ -20,6 +20,7 @@ using DenseBatchFn = void (*)(const PackedDense& layer, const float* in, std::si
 
 struct KernelSet {
   KernelPath path;
+  std::uint32_t block_panels;  // the weight layout these kernels stream (kernels/packed.h)
   DenseSingleFn dense_single;
   DenseBatchFn dense_batch;
 };
@@ -32,6 +33,7 @@ struct ScalarArch {};
 
 template <class Arch>
 struct Kernels {
+  static const std::uint32_t block_panels;
   static void dense_single(const PackedDense& layer, const float* in, float* out,
                            std::uint32_t* nonzero);
   static void dense_batch(const PackedDense& layer, const float* in, std::size_t in_stride,
@@ -41,6 +43,8 @@ struct Kernels {
 }  // namespace lmm::detail
 
 namespace lmm::detail {
+template <>
+const std::uint32_t Kernels<ScalarArch>::block_panels;
 template <>
 void Kernels<ScalarArch>::dense_single(const PackedDense& layer, const float* in, float* out,
                                        std::uint32_t* nonzero);

@@ -2,6 +2,7 @@
 #define LMM_SINGLE_ACCUMULATORS 8
 #define LMM_BATCH_ROWS 12
 #define LMM_BATCH_REGS 2
+#define LMM_PREFETCH_ROWS 4
 #include "kernels/kernels_impl.hpp"
 
 namespace lmm::detail {

@@ -4,6 +4,7 @@
 //   LMM_SINGLE_ACCUMULATORS  registers of accumulators in the matrix-vector kernel
 //   LMM_BATCH_ROWS           rows (characters) in the matrix-matrix register tile
 //   LMM_BATCH_REGS           registers of outputs in the matrix-matrix register tile
+//   LMM_PREFETCH_ROWS        (optional) how many non-zero rows ahead to prefetch, 0 for none
 // Helpers sit in an anonymous namespace: TUs built with different instruction sets must never
 // share an inline function, or the linker could hand an AVX-512 copy to the SSE2 path.
 #pragma once
@@ -14,6 +15,10 @@
 #include <xsimd/xsimd.hpp>
 
 #include "kernels/kernels.h"
+
+#ifndef LMM_PREFETCH_ROWS
+#define LMM_PREFETCH_ROWS 0
+#endif
 
 #if defined(__AVX512F__) || defined(__AVX2__)
 #include <immintrin.h>
@@ -66,61 +71,59 @@ inline std::uint32_t compact_nonzero(const float* in, std::uint32_t n, std::uint
   return count;
 }
 
-// One pass of the matrix-vector product over G consecutive panels.
-template <class Arch, int G>
-inline void single_pass(const float* panels, std::size_t panel_stride, const float* bias,
-                        const float* in, const std::uint32_t* idx, std::uint32_t count, float* out,
-                        Activation activation) noexcept {
+// One block of the matrix-vector product: K registers of outputs, rows of K * W floats.
+template <class Arch, int K>
+inline void single_block(const float* block, const float* bias, const float* in, const std::uint32_t* idx,
+                         std::uint32_t count, float* out, Activation activation) noexcept {
   using B = xsimd::batch<float, Arch>;
   constexpr int W = static_cast<int>(B::size);
-  constexpr int R = static_cast<int>(kPanel) / W;
-  constexpr int K = G * R;
+  constexpr std::size_t stride = std::size_t(K) * W;
   B acc[K];
   for (int k = 0; k < K; ++k) acc[k] = B::load_aligned(bias + k * W);
   if (idx != nullptr) {
+    // Skipped rows break the hardware prefetchers' stride detection; the rows to come are known.
+    constexpr std::uint32_t ahead = LMM_PREFETCH_ROWS;
     for (std::uint32_t c = 0; c < count; ++c) {
       const std::uint32_t i = idx[c];
+      if constexpr (ahead > 0) {
+        const float* next = block + idx[c + ahead < count ? c + ahead : count - 1] * stride;
+        for (std::size_t line = 0; line < stride; line += 16) __builtin_prefetch(next + line);
+      }
       const B x(in[i]);
-      const float* w = panels + std::size_t(i) * kPanel;
-      for (int g = 0; g < G; ++g)
-        for (int r = 0; r < R; ++r)
-          acc[g * R + r] = xsimd::fma(x, B::load_aligned(w + g * panel_stride + r * W), acc[g * R + r]);
+      const float* w = block + i * stride;
+      for (int k = 0; k < K; ++k) acc[k] = xsimd::fma(x, B::load_aligned(w + k * W), acc[k]);
     }
   } else {
     for (std::uint32_t i = 0; i < count; ++i) {
       const B x(in[i]);
-      const float* w = panels + std::size_t(i) * kPanel;
-      for (int g = 0; g < G; ++g)
-        for (int r = 0; r < R; ++r)
-          acc[g * R + r] = xsimd::fma(x, B::load_aligned(w + g * panel_stride + r * W), acc[g * R + r]);
+      const float* w = block + i * stride;
+      for (int k = 0; k < K; ++k) acc[k] = xsimd::fma(x, B::load_aligned(w + k * W), acc[k]);
     }
   }
   for (int k = 0; k < K; ++k) activate(acc[k], activation).store_aligned(out + k * W);
 }
 
-template <class Arch, int G>
-inline void single_remainder(int left, const float* panels, std::size_t panel_stride,
-                             const float* bias, const float* in, const std::uint32_t* idx,
-                             std::uint32_t count, float* out, Activation activation) noexcept {
-  if constexpr (G > 0) {
-    if (left == G) {
-      single_pass<Arch, G>(panels, panel_stride, bias, in, idx, count, out, activation);
+// The last block may be narrower: dispatch its register count at run time.
+template <class Arch, int K>
+inline void single_block_any(int regs, const float* block, const float* bias, const float* in,
+                             const std::uint32_t* idx, std::uint32_t count, float* out, Activation activation) noexcept {
+  if constexpr (K > 0) {
+    if (regs == K) {
+      single_block<Arch, K>(block, bias, in, idx, count, out, activation);
     } else {
-      single_remainder<Arch, G - 1>(left, panels, panel_stride, bias, in, idx, count, out, activation);
+      single_block_any<Arch, K - 1>(regs, block, bias, in, idx, count, out, activation);
     }
   }
 }
 
-// One register tile of the matrix-matrix product: ROWS inputs x REGS registers of outputs.
+// One register tile of the matrix-matrix product: ROWS inputs x REGS registers of outputs,
+// starting `column` floats into a block whose rows are `stride` floats.
 template <class Arch, int ROWS, int REGS>
-inline void batch_tile(const float* panels, std::size_t panel_stride, const float* bias,
-                       std::uint32_t inputs, const float* in, std::size_t in_stride, float* out,
-                       std::size_t out_stride, Activation activation) noexcept {
+inline void batch_tile(const float* block, std::size_t stride, const float* bias, std::uint32_t inputs,
+                       const float* in, std::size_t in_stride, float* out, std::size_t out_stride,
+                       Activation activation) noexcept {
   using B = xsimd::batch<float, Arch>;
   constexpr int W = static_cast<int>(B::size);
-  const float* wbase[REGS];
-  for (int c = 0; c < REGS; ++c)
-    wbase[c] = panels + std::size_t(c * W / static_cast<int>(kPanel)) * panel_stride + (c * W) % kPanel;
   B acc[ROWS][REGS];
   for (int c = 0; c < REGS; ++c) {
     const B b = B::load_aligned(bias + c * W);
@@ -128,7 +131,8 @@ inline void batch_tile(const float* panels, std::size_t panel_stride, const floa
   }
   for (std::uint32_t i = 0; i < inputs; ++i) {
     B w[REGS];
-    for (int c = 0; c < REGS; ++c) w[c] = B::load_aligned(wbase[c] + std::size_t(i) * kPanel);
+    const float* row = block + std::size_t(i) * stride;
+    for (int c = 0; c < REGS; ++c) w[c] = B::load_aligned(row + c * W);
     for (int r = 0; r < ROWS; ++r) {
       const B x(in[r * in_stride + i]);
       for (int c = 0; c < REGS; ++c) acc[r][c] = xsimd::fma(x, w[c], acc[r][c]);
@@ -139,40 +143,44 @@ inline void batch_tile(const float* panels, std::size_t panel_stride, const floa
 }
 
 template <class Arch, int ROWS, int REGS>
-inline void batch_rows_remainder(std::size_t left, const float* panels, std::size_t panel_stride,
-                                 const float* bias, std::uint32_t inputs, const float* in,
-                                 std::size_t in_stride, float* out, std::size_t out_stride,
-                                 Activation activation) noexcept {
+inline void batch_rows_remainder(std::size_t left, const float* block, std::size_t stride, const float* bias,
+                                 std::uint32_t inputs, const float* in, std::size_t in_stride, float* out,
+                                 std::size_t out_stride, Activation activation) noexcept {
   if constexpr (ROWS > 0) {
     if (left == ROWS) {
-      batch_tile<Arch, ROWS, REGS>(panels, panel_stride, bias, inputs, in, in_stride, out, out_stride, activation);
+      batch_tile<Arch, ROWS, REGS>(block, stride, bias, inputs, in, in_stride, out, out_stride, activation);
     } else {
-      batch_rows_remainder<Arch, ROWS - 1, REGS>(left, panels, panel_stride, bias, inputs, in,
-                                                 in_stride, out, out_stride, activation);
+      batch_rows_remainder<Arch, ROWS - 1, REGS>(left, block, stride, bias, inputs, in, in_stride, out, out_stride, activation);
     }
   }
 }
 
+// All rows for REGS registers of outputs starting at `column` of block `b`.
 template <class Arch, int REGS>
-inline void batch_columns(const PackedDense& layer, std::uint32_t first_panel, const float* in,
-                          std::size_t in_stride, float* out, std::size_t out_stride,
-                          std::size_t rows) noexcept {
+inline void batch_columns(const PackedDense& layer, std::uint32_t b, std::uint32_t column, const float* in,
+                          std::size_t in_stride, float* out, std::size_t out_stride, std::size_t rows) noexcept {
   constexpr int ROWS = LMM_BATCH_ROWS;
-  const std::size_t panel_stride = std::size_t(layer.inputs) * kPanel;
-  const float* panels = layer.panels.data() + first_panel * panel_stride;
-  const float* bias = layer.bias.data() + first_panel * kPanel;
-  float* out_cols = out + first_panel * kPanel;
+  const std::size_t stride = layer.block_width(b);
+  const std::size_t first = std::size_t(b) * layer.block_panels * kPanel + column;
+  const float* block = layer.block(b) + column;
+  const float* bias = layer.bias.data() + first;
+  float* out_cols = out + first;
   std::size_t r = 0;
   for (; r + ROWS <= rows; r += ROWS)
-    batch_tile<Arch, ROWS, REGS>(panels, panel_stride, bias, layer.inputs, in + r * in_stride, in_stride,
+    batch_tile<Arch, ROWS, REGS>(block, stride, bias, layer.inputs, in + r * in_stride, in_stride,
                                  out_cols + r * out_stride, out_stride, layer.activation);
   if (r < rows)
-    batch_rows_remainder<Arch, ROWS - 1, REGS>(rows - r, panels, panel_stride, bias, layer.inputs,
-                                               in + r * in_stride, in_stride, out_cols + r * out_stride,
-                                               out_stride, layer.activation);
+    batch_rows_remainder<Arch, ROWS - 1, REGS>(rows - r, block, stride, bias, layer.inputs, in + r * in_stride,
+                                               in_stride, out_cols + r * out_stride, out_stride, layer.activation);
 }
 
 }  // namespace
+
+template <class Arch>
+const std::uint32_t Kernels<Arch>::block_panels =
+    LMM_SINGLE_ACCUMULATORS / (kPanel / xsimd::batch<float, Arch>::size) > 0
+        ? LMM_SINGLE_ACCUMULATORS / (kPanel / xsimd::batch<float, Arch>::size)
+        : 1;
 
 template <class Arch>
 void Kernels<Arch>::dense_single(const PackedDense& layer, const float* in, float* out,
@@ -180,8 +188,8 @@ void Kernels<Arch>::dense_single(const PackedDense& layer, const float* in, floa
   using B = xsimd::batch<float, Arch>;
   constexpr int W = static_cast<int>(B::size);
   static_assert(kPanel % W == 0, "a panel must be a whole number of registers");
-  constexpr int R = static_cast<int>(kPanel) / W;
-  constexpr int G = LMM_SINGLE_ACCUMULATORS / R > 0 ? LMM_SINGLE_ACCUMULATORS / R : 1;
+  constexpr int PANEL_REGS = static_cast<int>(kPanel) / W;
+  constexpr int K = LMM_SINGLE_ACCUMULATORS / PANEL_REGS * PANEL_REGS;  // registers per full block
 
   const std::uint32_t* idx = nullptr;
   std::uint32_t count = layer.inputs;
@@ -189,16 +197,17 @@ void Kernels<Arch>::dense_single(const PackedDense& layer, const float* in, floa
     count = compact_nonzero(in, layer.inputs, nonzero);
     idx = nonzero;
   }
-  const std::size_t panel_stride = std::size_t(layer.inputs) * kPanel;
-  const int panels = static_cast<int>(layer.panel_count());
-  int p = 0;
-  for (; p + G <= panels; p += G)
-    single_pass<Arch, G>(layer.panels.data() + p * panel_stride, panel_stride, layer.bias.data() + p * kPanel,
-                         in, idx, count, out + p * kPanel, layer.activation);
-  if (p < panels)
-    single_remainder<Arch, G - 1>(panels - p, layer.panels.data() + p * panel_stride, panel_stride,
-                                  layer.bias.data() + p * kPanel, in, idx, count, out + p * kPanel,
-                                  layer.activation);
+  const std::uint32_t blocks = layer.block_count();
+  for (std::uint32_t b = 0; b < blocks; ++b) {
+    const std::uint32_t first = b * layer.block_panels * kPanel;
+    const int regs = static_cast<int>(layer.block_width(b)) / W;
+    if (regs == K) {
+      single_block<Arch, K>(layer.block(b), layer.bias.data() + first, in, idx, count, out + first, layer.activation);
+    } else {
+      single_block_any<Arch, K - 1>(regs, layer.block(b), layer.bias.data() + first, in, idx, count, out + first,
+                                    layer.activation);
+    }
+  }
 }
 
 template <class Arch>
@@ -209,13 +218,14 @@ void Kernels<Arch>::dense_batch(const PackedDense& layer, const float* in, std::
   constexpr int REGS = LMM_BATCH_REGS;
   constexpr int PANEL_REGS = static_cast<int>(kPanel) / W;
   static_assert((REGS * W) % kPanel == 0, "a batch tile must cover whole panels");
-  constexpr std::uint32_t PANELS_PER_TILE = static_cast<std::uint32_t>(REGS * W) / kPanel;
+  constexpr std::uint32_t TILE = static_cast<std::uint32_t>(REGS * W);
 
-  const std::uint32_t panels = layer.panel_count();
-  std::uint32_t p = 0;
-  for (; p + PANELS_PER_TILE <= panels; p += PANELS_PER_TILE)
-    batch_columns<Arch, REGS>(layer, p, in, in_stride, out, out_stride, rows);
-  for (; p < panels; ++p) batch_columns<Arch, PANEL_REGS>(layer, p, in, in_stride, out, out_stride, rows);
+  for (std::uint32_t b = 0; b < layer.block_count(); ++b) {
+    const std::uint32_t width = layer.block_width(b);
+    std::uint32_t c = 0;
+    for (; c + TILE <= width; c += TILE) batch_columns<Arch, REGS>(layer, b, c, in, in_stride, out, out_stride, rows);
+    for (; c < width; c += kPanel) batch_columns<Arch, PANEL_REGS>(layer, b, c, in, in_stride, out, out_stride, rows);
+  }
 }
 
 }  // namespace lmm::detail

@@ -20,11 +20,11 @@ inline float activate_scalar(float v, Activation activation) noexcept {
   return v;
 }
 
+// Blocks are one panel wide on this path (block_panels = 1).
 void dense_row(const PackedDense& layer, const float* in, float* out, const std::uint32_t* idx,
                std::uint32_t count) noexcept {
-  const std::size_t panel_stride = std::size_t(layer.inputs) * kPanel;
   for (std::uint32_t p = 0; p < layer.panel_count(); ++p) {
-    const float* panel = layer.panels.data() + p * panel_stride;
+    const float* panel = layer.block(p);
     float acc[kPanel];
     for (std::uint32_t l = 0; l < kPanel; ++l) acc[l] = layer.bias[p * kPanel + l];
     for (std::uint32_t c = 0; c < count; ++c) {
@@ -38,6 +38,9 @@ void dense_row(const PackedDense& layer, const float* in, float* out, const std:
 }
 
 }  // namespace
+
+template <>
+const std::uint32_t Kernels<ScalarArch>::block_panels = 1;
 
 template <>
 void Kernels<ScalarArch>::dense_single(const PackedDense& layer, const float* in, float* out,

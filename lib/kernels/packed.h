@@ -1,11 +1,12 @@
 // Networks repacked at load into the layout the kernels stream.
 //
-// Float weights: output-blocked panels of kPanel outputs. Panel p holds, for every input i, the
-// kPanel weights of outputs [p*kPanel, p*kPanel + kPanel) contiguously:
-//   panels[(p * inputs + i) * kPanel + lane] = W[p * kPanel + lane][i]
-// so a matrix-vector product is one broadcast of input i and kPanel/lanes FMAs from one
-// contiguous, aligned run, for any register width (4, 8 or 16 floats). Outputs are padded to a
-// whole panel with zero weights and bias, so padded outputs are exactly 0 after ReLU or ELU.
+// Float weights: output-blocked. Outputs are padded to whole panels of kPanel (16) with zero
+// weights and bias (so padded outputs are exactly 0 after ReLU or ELU), and panels are grouped
+// into blocks of `block_panels` panels, the number of accumulator registers the kernel path
+// keeps. Block b holds, for every input i, the weights of its outputs contiguously:
+//   weights[block_offset(b) + i * block_width(b) + k] = W[b * block_panels * kPanel + k][i]
+// so one input costs one broadcast and block_width / lanes FMAs streaming one contiguous,
+// aligned run of memory, and skipping a zero input skips that whole run.
 #pragma once
 
 #include <cstddef>
@@ -31,10 +32,19 @@ struct PackedDense {
   // The input comes out of a ReLU, so about half of it is zero: the single-pose kernel then
   // multiplies only the non-zero inputs.
   bool skip_zero_inputs = false;
-  AlignedVector<float> panels;  // [outputs_padded / kPanel][inputs][kPanel]
-  AlignedVector<float> bias;    // [outputs_padded]
+  std::uint32_t block_panels = 1;
+  AlignedVector<float> weights;  // blocks, as above
+  AlignedVector<float> bias;     // [outputs_padded]
 
   std::uint32_t panel_count() const noexcept { return outputs_padded / kPanel; }
+  std::uint32_t block_count() const noexcept { return (panel_count() + block_panels - 1) / block_panels; }
+  std::uint32_t block_width(std::uint32_t b) const noexcept {
+    const std::uint32_t left = panel_count() - b * block_panels;
+    return (left < block_panels ? left : block_panels) * kPanel;
+  }
+  const float* block(std::uint32_t b) const noexcept {
+    return weights.data() + std::size_t(b) * block_panels * kPanel * inputs;
+  }
 };
 
 struct PackedNetwork {

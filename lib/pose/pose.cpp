@@ -99,7 +99,7 @@ void forward_kinematics(Span<const int> parents, Pose& pose) noexcept {
   }
 }
 
-Status decode_pose(const Model& model, Span<const float> y, Pose& pose) {
+Status decode_local_pose(const Model& model, Span<const float> y, Pose& pose) {
   const Model::Impl& m = model.impl();
   const detail::PoseLayout& L = m.pose_layout;
   if (!L.problem.empty()) return Status(ErrorCode::MissingData, m.name + ": cannot decode poses: " + L.problem);
@@ -132,7 +132,14 @@ Status decode_pose(const Model& model, Span<const float> y, Pose& pose) {
   pose.root_angular_velocity = L.root_angular_velocity >= 0 ? load3(v + L.root_angular_velocity) : Vec3{};
   pose.contacts[0] = L.contacts >= 0 ? v[L.contacts] : 0.0f;
   pose.contacts[1] = L.contacts >= 0 ? v[L.contacts + 1] : 0.0f;
-  forward_kinematics(Span<const int>(m.skeleton.parents.data(), joints), pose);
+  return Status::success();
+}
+
+Status decode_pose(const Model& model, Span<const float> y, Pose& pose) {
+  Status st = decode_local_pose(model, y, pose);
+  if (!st) return st;
+  const Skeleton& s = model.skeleton();
+  forward_kinematics(Span<const int>(s.parents.data(), s.parents.size()), pose);
   return Status::success();
 }
 

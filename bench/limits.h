@@ -1,0 +1,29 @@
+// The machine's limits, measured by the suite itself: peak float32 FMA and int8 dot-product
+// throughput per instruction set (one core, values in registers), and read bandwidth.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+namespace lmm::bench {
+
+// Each runs `iterations` rounds of independent operations and returns a value that depends on
+// them (so the compiler cannot drop the work). Multiply-adds per round: see kLimit*Macs.
+float fma_peak_avx512(std::int64_t iterations);
+float fma_peak_avx2(std::int64_t iterations);
+float fma_peak_sse(std::int64_t iterations);
+std::int32_t dot_peak_vnni512(std::int64_t iterations);
+std::int32_t dot_peak_vnni256(std::int64_t iterations);
+std::int32_t dot_peak_avx2_maddubs(std::int64_t iterations);
+float read_bandwidth(const float* data, std::size_t floats, std::int64_t passes);
+
+// Per round: 12 accumulators x lanes.
+constexpr std::int64_t kFmaAccumulators = 12;
+constexpr std::int64_t kLimitMacsAvx512 = kFmaAccumulators * 16;
+constexpr std::int64_t kLimitMacsAvx2 = kFmaAccumulators * 8;
+constexpr std::int64_t kLimitMacsSse = kFmaAccumulators * 4;
+constexpr std::int64_t kLimitMacsVnni512 = kFmaAccumulators * 64;
+constexpr std::int64_t kLimitMacsVnni256 = kFmaAccumulators * 32;
+constexpr std::int64_t kLimitMacsMaddubs = kFmaAccumulators * 32;
+
+}  // namespace lmm::bench

@@ -1,0 +1,209 @@
+#!/usr/bin/env python3
+"""Runs the benchmark suite and the memory program, and writes bench/results/: the raw Google
+Benchmark JSON (machine, flags, date), memory.json, report.md (one table per topic) and
+latency.png (time per pose against batch size, one line per path and peer).
+
+    report.py --bench build/bench/lmm_bench --memory build/bench/lmm_memory \
+              --model model.lmm --raw raw.lmm [--holden holden.lmm] [--quick] [--out bench/results]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import re
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+FMA_LIMIT_OF_PATH = {"scalar": "sse", "sse2": "sse", "sse4.1": "sse", "avx2": "avx2", "avx512": "avx512",
+                     "neon": None}
+
+
+def run_bench(args, out: Path) -> dict:
+    json_path = out / ("bench_quick.json" if args.quick else "bench.json")
+    cmd = [args.bench, "--model", args.model, "--raw", args.raw, f"--benchmark_out={json_path}",
+           "--benchmark_out_format=json", "--benchmark_counters_tabular=false"]
+    if args.holden:
+        cmd += ["--holden", args.holden]
+    if args.quick:
+        cmd += ["--quick", "--benchmark_min_time=0.05"]
+    else:
+        cmd += ["--benchmark_min_time=0.5", "--benchmark_repetitions=5", "--benchmark_report_aggregates_only=true"]
+    if args.filter:
+        cmd += [f"--benchmark_filter={args.filter}"]
+    print("running:", " ".join(cmd), file=sys.stderr, flush=True)
+    subprocess.run(cmd, check=True, stdout=sys.stderr)
+    return json.loads(json_path.read_text())
+
+
+def run_memory(args, out: Path) -> dict:
+    r = subprocess.run([args.memory, "--model", args.model, "--raw", args.raw, "--json"], check=True,
+                       capture_output=True, text=True)
+    m = json.loads(r.stdout)
+    (out / "memory.json").write_text(json.dumps(m, indent=2))
+    return m
+
+
+def cases(bench: dict) -> dict:
+    """name -> {ns_per_pose, batch, macs, ...}; medians when there are repetitions."""
+    out = {}
+    for b in bench["benchmarks"]:
+        if b.get("run_type") == "aggregate" and b.get("aggregate_name") != "median":
+            continue
+        name = b.get("run_name", b["name"]) if b.get("run_type") == "aggregate" else b["name"]
+        if b.get("error_occurred"):
+            continue
+        unit = {"ns": 1.0, "us": 1e3, "ms": 1e6, "s": 1e9}[b.get("time_unit", "ns")]
+        t = b["real_time"] * unit
+        batch = b.get("batch", 1.0) or 1.0
+        out[name] = {"ns_per_iteration": t, "batch": batch, "ns_per_pose": t / batch,
+                     "macs": b.get("macs_per_pose"), "counters": b}
+    return out
+
+
+def fmt(v, digits=0):
+    if v is None:
+        return "-"
+    return f"{v:,.{digits}f}"
+
+
+def report(bench: dict, mem: dict, args, out: Path) -> str:
+    c = cases(bench)
+    ctx = bench["context"]
+    fma = {k.split("/")[-1]: v["counters"]["macs_per_second"] for k, v in c.items() if k.startswith("limit/fma/")}
+    dot = {k.split("/")[-1]: v["counters"]["macs_per_second"] for k, v in c.items() if k.startswith("limit/int8/")}
+    bw = {int(k.split("/")[-1]): v["counters"]["bytes_per_second"] for k, v in c.items() if k.startswith("limit/read_bandwidth/")}
+    raw_ns = c.get("raw_lookup/random", {}).get("ns_per_pose")
+    peer_ns = c.get("peer/holden_loop/single", {}).get("ns_per_pose")
+    l2_bw = None
+    if bw:
+        weights = max((v["macs"] or 0) for v in c.values() if v["macs"]) * 4
+        l2_bw = bw[min(bw, key=lambda b: abs(b - weights))]
+
+    def limit_ns(name, v):
+        """(arithmetic limit, weight-stream limit) in ns per pose."""
+        if not v["macs"]:
+            return None, None
+        parts = name.split("/")
+        isa = "avx512"
+        if parts[0] in ("lmm", "holden_net") and "lmm" in parts:
+            path = parts[parts.index("lmm") + 1]
+            isa = FMA_LIMIT_OF_PATH.get(path, None)
+        peak = fma.get(isa) if isa else None
+        arith = v["macs"] / peak * 1e9 if peak else None
+        stream = v["macs"] * 4 / l2_bw * 1e9 if l2_bw and v["batch"] == 1 else None
+        return arith, stream
+
+    lines = []
+    lines.append("# lmm benchmark report\n")
+    lines.append(f"Generated {time.strftime('%Y-%m-%d %H:%M:%S')} by `bench/report.py`{' (quick run)' if args.quick else ''}.\n")
+    lines.append(f"- machine: {ctx.get('host_name', '?')}, {ctx.get('num_cpus')} CPUs at {ctx.get('mhz_per_cpu')} MHz (nominal), "
+                 f"caches {', '.join(str(x['size'] // 1024) + ' KiB L' + str(x['level']) + ('d' if x['type'] == 'Data' else '') for x in ctx.get('caches', []))}")
+    lines.append(f"- date: {ctx.get('date')}; build: {ctx.get('lmm_flags')}")
+    lines.append(f"- kernel paths on this CPU: {ctx.get('kernel_paths')}")
+    lines.append(f"- model: `{ctx.get('model')}`, raw: `{ctx.get('raw')}`")
+    lines.append("- times are medians of repetitions" if not args.quick else "- quick run: single repetitions, short")
+    lines.append("")
+    lines.append("## Latency (one core)\n")
+    lines.append("ratio to raw lookup = this case / raw_lookup/random (what decompressing costs over reading y); "
+                 "speed-up over the scalar peer = peer/holden_loop/single / this case; % of FMA limit = "
+                 "(multiply-adds actually done / measured FMA peak of the path) / time; % of weight-stream limit = "
+                 "(weight bytes read / measured L2 read bandwidth) / time.\n")
+    lines.append("| case | ns per pose | poses/s | ratio to raw lookup | speed-up over scalar peer | % of FMA limit | % of weight-stream limit |")
+    lines.append("|---|---:|---:|---:|---:|---:|---:|")
+    for name, v in c.items():
+        if name.startswith("limit/"):
+            continue
+        ns = v["ns_per_pose"]
+        arith, stream = limit_ns(name, v)
+        lines.append(f"| {name} | {fmt(ns)} | {fmt(1e9 / ns)} | {fmt(ns / raw_ns, 2) if raw_ns else '-'} | "
+                     f"{fmt(peer_ns / ns, 2) if peer_ns and (name.startswith('lmm') or name.startswith('peer')) else '-'} | "
+                     f"{fmt(100 * arith / ns, 0) + '%' if arith else '-'} | {fmt(100 * stream / ns, 0) + '%' if stream else '-'} |")
+    lines.append("")
+    lines.append("## The machine's limits (measured by the suite, one core)\n")
+    lines.append("| limit | measured |")
+    lines.append("|---|---:|")
+    for k, v in fma.items():
+        lines.append(f"| float32 FMA, {k} | {v / 1e9:.1f} GMAC/s ({2 * v / 1e9:.1f} GFLOP/s) |")
+    for k, v in dot.items():
+        lines.append(f"| int8 dot product, {k} | {v / 1e9:.1f} GMAC/s |")
+    for k, v in sorted(bw.items()):
+        lines.append(f"| read bandwidth, {k:,} byte buffer | {v / 1e9:.1f} GB/s |")
+    lines.append("")
+    lines.append("## Memory\n")
+    lines.append("| | bytes | bytes per frame | peak RSS above an empty process |")
+    lines.append("|---|---:|---:|---:|")
+    lines.append(f"| raw pose database (x + y) | {fmt(mem['raw_database_bytes'])} | {mem['raw_bytes_per_frame']:.1f} | "
+                 f"{mem['raw_peak_rss_bytes'] / 2**20:.1f} MiB |")
+    lines.append(f"| lmm: model weights + compressed database (x + z) | {fmt(mem['model_bytes'])} + "
+                 f"{fmt(mem['compressed_database_bytes'])} | {mem['compressed_bytes_per_frame']:.1f} | "
+                 f"{mem['model_peak_rss_bytes'] / 2**20:.1f} MiB |")
+    lines.append("")
+    lines.append(f"{mem['frames']:,} frames; compression ratio by the study's formula "
+                 f"((x + y) * frames / (model + (x + z) * frames)): **{mem['compression_ratio']:.2f}x**; "
+                 f"resident memory ratio {mem['rss_ratio']:.2f}x.")
+    lines.append("")
+    lines.append("![time per pose against batch size](latency.png)")
+    return "\n".join(lines) + "\n"
+
+
+def plot(bench: dict, out: Path) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    c = cases(bench)
+    series = {}
+    for name, v in c.items():
+        m = re.match(r"^(lmm/[^/]+|peer/eigen)/(batch/(\d+)|single)$", name)
+        if not m:
+            continue
+        n = int(m.group(3)) if m.group(3) else 1
+        if m.group(2) == "single" and name.startswith("lmm"):
+            continue  # batch/1 is the same path; single is in the table
+        series.setdefault(m.group(1), []).append((n, v["ns_per_pose"]))
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    for label, pts in sorted(series.items()):
+        pts.sort()
+        ax.plot([p[0] for p in pts], [p[1] for p in pts], marker="o", label=label)
+    for name, style in (("peer/holden_loop/single", "--"), ("raw_lookup/random", ":")):
+        if name in c:
+            ax.axhline(c[name]["ns_per_pose"], ls=style, color="gray", label=name)
+    ax.set_xscale("log", base=2)
+    ax.set_yscale("log")
+    ax.set_xlabel("characters per call (batch)")
+    ax.set_ylabel("ns per pose")
+    ax.set_title("decompression time per pose")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / "latency.png", dpi=110)
+    plt.close(fig)
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--bench", required=True)
+    p.add_argument("--memory", required=True)
+    p.add_argument("--model", required=True)
+    p.add_argument("--raw", required=True)
+    p.add_argument("--holden")
+    p.add_argument("--quick", action="store_true")
+    p.add_argument("--filter")
+    p.add_argument("--out", default=str(Path(__file__).resolve().parent / "results"))
+    args = p.parse_args()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    t = time.time()
+    bench = run_bench(args, out)
+    mem = run_memory(args, out)
+    text = report(bench, mem, args, out)
+    name = "report_quick.md" if args.quick else "report.md"
+    (out / name).write_text(text)
+    plot(bench, out)
+    print(text)
+    print(f"report: {out / name} ({time.time() - t:.0f} s)", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,125 @@
+"""Training, checkpoints, export, evaluation, and agreement with the C++ runtime."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from lmm_train import data, database, evaluate, export, fit, lmmfile, skeleton
+
+TINY = dict(latent=8, compressor_hidden=[32, 32], decompressor_hidden=[48], batch=16, log_every=10,
+            checkpoint_every=1000)
+
+
+@pytest.fixture(scope="module")
+def db(tmp_path_factory):
+    return database.build([str(data.data_dir() / "lafan1/walk4_subject1.bvh")], skeleton.SkeletonConfig(),
+                          target_fps=None, max_frames=400, log=lambda m: None)
+
+
+def test_tiny_fit_lowers_the_loss(db, tmp_path):
+    t = fit.Trainer(db, fit.FitConfig(iterations=250, **TINY), tmp_path, log=lambda m: None)
+    first = float(t.losses(t.sample())["total"])
+    t.run()
+    rows = [l.split(",") for l in (tmp_path / "loss.csv").read_text().splitlines()[1:]]
+    losses = [float(r[3]) for r in rows]
+    assert np.mean(losses[-5:]) < 0.6 * np.mean(losses[:3]) and np.mean(losses[-5:]) < first
+
+
+def test_no_fk_switch_drops_the_fk_terms(db, tmp_path):
+    t = fit.Trainer(db, fit.FitConfig(iterations=5, fk_loss=False, **TINY), tmp_path, log=lambda m: None)
+    L = t.losses(t.sample())
+    assert "chr_pos" not in L and all(t.weights[k] == 0 for k in fit.FK_TERMS)
+
+
+def test_resume_reproduces_an_uninterrupted_run(db, tmp_path):
+    a = fit.Trainer(db, fit.FitConfig(iterations=40, seed=5, **TINY), tmp_path / "a", log=lambda m: None)
+    a.run()
+    b = fit.Trainer(db, fit.FitConfig(iterations=20, seed=5, **TINY), tmp_path / "b", log=lambda m: None)
+    b.run()
+    c = fit.Trainer(db, fit.FitConfig(iterations=40, seed=5, **TINY), tmp_path / "b", log=lambda m: None)
+    c.resume(tmp_path / "b" / "checkpoint.pt")
+    assert c.iteration == 20
+    c.run()
+    for k, v in a.decompressor.state_dict().items():
+        np.testing.assert_array_equal(v.numpy(), c.decompressor.state_dict()[k].numpy())
+
+
+@pytest.fixture(scope="module")
+def exported(db, tmp_path_factory):
+    out = tmp_path_factory.mktemp("export")
+    t = fit.Trainer(db, fit.FitConfig(iterations=150, **TINY), out / "fit", log=lambda m: None)
+    t.run()
+    np.save(out / "fit" / "latent.npy", t.encode_all())
+    db_path = out / "db.npz"
+    db.save(db_path)
+    from lmm_train.cli import main
+    assert main(["export", str(db_path), str(out / "fit"), "--out", str(out), "--with-compressor"]) == 0
+    return out
+
+
+def test_export_round_trip_through_the_runtime(exported, run_lmm):
+    run_lmm("verify", exported / "model.lmm")
+    run_lmm("verify", exported / "raw.lmm")
+    info = json.loads(run_lmm("info", "--json", exported / "model.lmm").stdout)
+    roles = {n["role"]: n for n in info["networks"]}
+    assert set(roles) == {"decompressor", "compressor"}
+    assert [l["outputs"] for l in roles["decompressor"]["layers"]] == [48, info["pose_size"]]
+    assert info["latent_size"] == 8 and info["database"]["z"]["cols"] == 8
+    raw = json.loads(run_lmm("info", "--json", exported / "raw.lmm").stdout)
+    assert raw["database"]["y"]["present"] and not raw["networks"]
+
+
+def test_evaluate_json_and_cpp_compare_agree(exported, run_lmm):
+    r = subprocess.run([sys.executable, "-m", "lmm_train", "evaluate", str(exported / "model.lmm"),
+                        str(exported / "raw.lmm"), "--json"], capture_output=True, text=True, check=True)
+    py = json.loads(r.stdout)
+    for key in ("frames", "mean_joint_error_cm", "p95_joint_error_cm", "p99_joint_error_cm", "max_joint_error_cm",
+                "mean_rotation_error_deg", "raw_bytes", "compressed_bytes", "compression_ratio"):
+        assert key in py
+    cpp = json.loads(run_lmm("compare", exported / "model.lmm", exported / "raw.lmm", "--json").stdout)
+    for key in ("mean_joint_error_cm", "p95_joint_error_cm", "p99_joint_error_cm", "max_joint_error_cm"):
+        assert abs(py[key] - cpp[key]) < 0.01, key
+    for key in ("frames", "raw_bytes", "compressed_bytes"):
+        assert py[key] == cpp[key], key
+    assert abs(py["compression_ratio"] - cpp["compression_ratio"]) < 1e-6
+
+
+def test_a_perfect_decoder_scores_zero(exported):
+    model = lmmfile.read(exported / "model.lmm")
+    raw = lmmfile.read(exported / "raw.lmm")
+    s = evaluate.summary(model, raw, y_pred=raw.database.y.dequantised())
+    assert s["mean_joint_error_cm"] == 0 and s["max_joint_error_cm"] == 0 and s["mean_rotation_error_deg"] < 1e-3
+    frames = raw.database.frames
+    expected = (27 + model.y_layout.size) * 4 * frames / (model.network("decompressor").parameter_bytes() + (27 + 8) * 4 * frames)
+    assert abs(s["compression_ratio"] - expected) < 1e-9
+
+
+def test_bvh_of_a_reconstruction_parses(exported, tmp_path, run_lmm):
+    from lmm_train import bvh
+    from lmm_train.cli import main
+    assert main(["bvh", str(exported / "model.lmm"), "--clip", "0", "--end", "50", "--out", str(tmp_path / "a.bvh")]) == 0
+    a = bvh.load(tmp_path / "a.bvh")
+    assert a.frames == 50 and a.names[0] == "Simulation"
+    run_lmm("decompress", exported / "model.lmm", "--clip", "0", "--out", tmp_path / "c.bvh")
+    c = bvh.load(tmp_path / "c.bvh")
+    assert c.names == a.names
+    # Same reconstruction from Python and C++ (joints below the root; the root is integrated).
+    np.testing.assert_allclose(quat_abs(c.rotations[:50, 2:]), quat_abs(a.rotations[:, 2:]), atol=2e-3)
+    r = run_lmm("decompress", exported / "model.lmm", "--clip", "7", "--out", tmp_path / "x.bvh", check=False)
+    assert r.returncode == 1 and "has 1 clips" in r.stderr
+
+
+def quat_abs(q):
+    from lmm_train import quat
+    return quat.abs(q)
+
+
+def test_cli_errors_are_one_clear_line(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "lmm_train", "fit", str(tmp_path / "none.npz"), "--out", str(tmp_path)],
+                       capture_output=True, text=True)
+    assert r.returncode == 1 and "none.npz" in r.stderr and "Traceback" not in r.stderr
+    for verb in ("database", "fit", "export", "evaluate", "plot", "bvh", "random-model", "golden"):
+        h = subprocess.run([sys.executable, "-m", "lmm_train", verb, "--help"], capture_output=True, text=True)
+        assert h.returncode == 0 and "usage" in h.stdout
