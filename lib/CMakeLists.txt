@@ -44,10 +44,14 @@ if(LMM_SIMD STREQUAL "AUTO")
     lmm_kernel_tu(sse41 LMM_HAVE_SSE41 -msse4.1)
     lmm_kernel_tu(avx2 LMM_HAVE_AVX2 -mavx2 -mfma)
     # GCC 12 warns about _mm512_undefined_* inside its own AVX-512 headers (a known false positive).
-    lmm_kernel_tu(avx512 LMM_HAVE_AVX512 -mavx512f -mavx512cd -mavx512dq -mavx512bw -mavx512vl -mfma
-                  $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized> $<$<CXX_COMPILER_ID:GNU>:-Wno-uninitialized>)
+    set(LMM_AVX512_FLAGS -mavx512f -mavx512cd -mavx512dq -mavx512bw -mavx512vl -mfma
+        $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized> $<$<CXX_COMPILER_ID:GNU>:-Wno-uninitialized>)
+    lmm_kernel_tu(avx512 LMM_HAVE_AVX512 ${LMM_AVX512_FLAGS})
+    lmm_kernel_tu(avx512vnni LMM_HAVE_AVX512VNNI ${LMM_AVX512_FLAGS} -mavx512vnni)
+    lmm_kernel_tu(avxvnni LMM_HAVE_AVXVNNI -mavx2 -mfma -mavxvnni)
   elseif(CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64|ARM64)$")
     lmm_kernel_tu(neon64 LMM_HAVE_NEON64)
+    lmm_kernel_tu(neondot LMM_HAVE_NEONDOT -march=armv8.2-a+dotprod)
   elseif(CMAKE_SYSTEM_PROCESSOR MATCHES "^arm")
     include(CheckCXXSourceCompiles)
     check_cxx_source_compiles("#ifndef __ARM_NEON\n#error no neon\n#endif\nint main(){}" LMM_TARGET_HAS_NEON)

@@ -25,7 +25,8 @@ Workspace::Workspace(const Model& model, std::size_t max_batch) noexcept {
   }
   if (max_batch == 0) return;
   const std::size_t floats = max_batch * (inputs + 2 * width);
-  const std::size_t bytes = floats * sizeof(float) + width * sizeof(std::uint32_t) + 4 * detail::kAlignment;
+  const std::size_t bytes = floats * sizeof(float) + width * sizeof(std::uint32_t) + max_batch * width +
+                            4 * detail::kAlignment;
   void* memory = std::aligned_alloc(detail::kAlignment, (bytes + detail::kAlignment - 1) / detail::kAlignment * detail::kAlignment);
   if (!memory) return;
   std::memset(memory, 0, bytes);
@@ -35,6 +36,7 @@ Workspace::Workspace(const Model& model, std::size_t max_batch) noexcept {
   ping_ = input_ + max_batch * inputs;
   pong_ = ping_ + max_batch * width;
   indices_ = reinterpret_cast<std::uint32_t*>(pong_ + max_batch * width);
+  quantised_ = reinterpret_cast<std::uint8_t*>(indices_ + width);
   max_batch_ = max_batch;
   bytes_ = bytes;
   input_stride_ = inputs;
@@ -68,10 +70,7 @@ Result<const detail::PackedNetwork*> float_network(const Model& model, NetworkRo
   const Model::Impl& m = model.impl();
   if (!m.network_by_role[static_cast<int>(role)])
     return bad(ErrorCode::MissingData, m.name + ": has no " + network_role_name(role));
-  const detail::PackedNetwork* p = m.packed_network(role);
-  if (!p) return bad(ErrorCode::Unsupported, m.name + ": the " + std::string(network_role_name(role)) +
-                                                 " has int8 weights, which this runtime does not evaluate yet");
-  return p;
+  return m.packed_network(role);
 }
 
 // Copies database row `frame` of `t` into dst as float.
@@ -107,6 +106,26 @@ void read_row(const detail::TensorView& t, std::uint32_t frame, float* dst) noex
 // Runs `net` on `rows` staged inputs (ws.input(), row stride ws.input_stride()); returns the
 // buffer holding the outputs (row stride ws.width()).
 const float* run_network(const Model::Impl& m, const detail::PackedNetwork& net, std::size_t rows, Workspace& ws) noexcept {
+  if (net.int8()) {
+    // The format's int8 arithmetic starts from the normalised input, in float32: (v - mean) / std.
+    for (std::size_t r = 0; r < rows; ++r) {
+      const float* src = ws.input() + r * ws.input_stride();
+      float* dst = ws.ping() + r * ws.width();
+      for (std::uint32_t i = 0; i < net.inputs; ++i) dst[i] = (src[i] - net.input_mean[i]) / net.input_std[i];
+    }
+    const float* in = ws.ping();
+    float* out = ws.pong();
+    for (const detail::PackedDenseI8& layer : net.layers_i8) {
+      if (rows == 1) {
+        m.kernels->dense_i8_single(layer, in, out, ws.quantised(), ws.indices());
+      } else {
+        m.kernels->dense_i8_batch(layer, in, ws.width(), out, ws.width(), rows, ws.quantised());
+      }
+      in = out;
+      out = (out == ws.ping()) ? ws.pong() : ws.ping();
+    }
+    return in;
+  }
   const float* in = ws.input();
   std::size_t in_stride = ws.input_stride();
   float* out = ws.ping();
@@ -130,7 +149,10 @@ void write_outputs(const detail::PackedNetwork& net, const float* result, std::s
     if (net.output_mean.empty()) {
       std::memcpy(dst, src, net.outputs * sizeof(float));
     } else {
-      for (std::uint32_t o = 0; o < net.outputs; ++o) dst[o] = src[o] * net.output_std[o] + net.output_mean[o];
+      for (std::uint32_t o = 0; o < net.outputs; ++o) {
+      const float scaled = src[o] * net.output_std[o];  // a product, then a sum, as the format defines
+      dst[o] = scaled + net.output_mean[o];
+    }
     }
   }
 }

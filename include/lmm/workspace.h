@@ -30,6 +30,7 @@ class Workspace {
   float* ping() noexcept { return ping_; }
   float* pong() noexcept { return pong_; }
   std::uint32_t* indices() noexcept { return indices_; }
+  std::uint8_t* quantised() noexcept { return quantised_; }
 
  private:
   struct Free {
@@ -41,6 +42,7 @@ class Workspace {
   float* ping_ = nullptr;
   float* pong_ = nullptr;
   std::uint32_t* indices_ = nullptr;
+  std::uint8_t* quantised_ = nullptr;
 };
 
 }  // namespace lmm

@@ -11,6 +11,9 @@ namespace lmm::detail {
 std::size_t PackedNetwork::bytes() const noexcept {
   std::size_t n = (output_mean.size() + output_std.size()) * sizeof(float);
   for (const PackedDense& l : layers) n += (l.weights.size() + l.bias.size()) * sizeof(float);
+  for (const PackedDenseI8& l : layers_i8)
+    n += l.weights.size() + (l.scale.size() + l.bias.size() + l.weight_sums.size()) * 4;
+  n += (input_mean.size() + input_std.size()) * sizeof(float);
   return n;
 }
 
@@ -68,17 +71,70 @@ void pack_float_network(const fb::Network* net, PackedNetwork* out, bool skip_ze
   out->max_width_padded = std::max(out->max_width_padded, pad_to_panel(out->inputs));
 }
 
+void pack_int8_network(const fb::Network* net, PackedNetwork* out, std::uint32_t block_panels) {
+  const flatbuffers::uoffset_t count = net->layers()->size();
+  out->role = static_cast<NetworkRole>(net->role());
+  out->inputs = net->layers()->Get(0)->inputs();
+  out->outputs = net->layers()->Get(count - 1)->outputs();
+  out->input_mean.assign(net->input_mean()->begin(), net->input_mean()->end());
+  out->input_std.assign(net->input_std()->begin(), net->input_std()->end());
+  out->output_mean.assign(net->output_mean()->begin(), net->output_mean()->end());
+  out->output_std.assign(net->output_std()->begin(), net->output_std()->end());
+  out->layers_i8.resize(count);
+  for (flatbuffers::uoffset_t l = 0; l < count; ++l) {
+    const fb::Dense* d = net->layers()->Get(l);
+    const fb::ActivationQuant* q = d->input_quant();
+    PackedDenseI8& p = out->layers_i8[l];
+    p.inputs = d->inputs();
+    p.inputs_padded = (d->inputs() + 3) / 4 * 4;
+    p.outputs = d->outputs();
+    p.outputs_padded = pad_to_panel(d->outputs());
+    p.activation = static_cast<Activation>(d->activation());
+    p.input_scale = q->scale();
+    p.inverse_input_scale = 1.0f / q->scale();  // as the reference: one float32 division
+    p.qmin = q->qmin();
+    p.qmax = q->qmax();
+    p.skip_zero_groups = l > 0 && static_cast<Activation>(net->layers()->Get(l - 1)->activation()) == Activation::ReLU;
+    p.block_panels = block_panels;
+    p.weights.assign(std::size_t(p.outputs_padded) * p.inputs_padded, 0);
+    p.scale.assign(p.outputs_padded, 0.0f);
+    p.bias.assign(p.outputs_padded, 0.0f);
+    p.weight_sums.assign(p.outputs_padded, 0);
+    const std::int8_t* w = d->weight()->i8()->data();
+    for (std::uint32_t o = 0; o < p.outputs; ++o) {
+      const std::uint32_t b = o / (block_panels * kPanel);
+      const std::uint32_t width = p.block_width(b);
+      const std::uint32_t k = o - b * block_panels * kPanel;
+      std::int8_t* block = p.weights.data() + std::size_t(b) * block_panels * kPanel * p.inputs_padded;
+      std::int32_t sum = 0;
+      for (std::uint32_t i = 0; i < p.inputs; ++i) {
+        const std::int8_t v = w[std::size_t(o) * p.inputs + i];
+        block[(std::size_t(i / 4) * width + k) * 4 + i % 4] = v;
+        sum += v;
+      }
+      p.weight_sums[o] = sum;
+      p.scale[o] = d->weight()->scales()->Get(o) * q->scale();
+      p.bias[o] = d->bias()->Get(o);
+    }
+    out->max_width_padded = std::max({out->max_width_padded, p.outputs_padded, pad_to_panel(p.inputs)});
+  }
+}
+
 }  // namespace
 
 Status pack_networks(Model::Impl& m, const LoadOptions& options) {
   for (int role = 0; role < 4; ++role) {
     const fb::Network* net = m.network_by_role[role];
     if (!net) continue;
-    bool all_float = true;
-    for (const fb::Dense* d : *net->layers()) all_float = all_float && d->weight()->dtype() == fb::DType_F32;
-    if (!all_float) continue;  // int8 networks are evaluated by the int8 kernels
     auto packed = std::make_unique<PackedNetwork>();
-    pack_float_network(net, packed.get(), options.skip_zero_inputs, m.kernels->block_panels);
+    // validate_model made every network all float32 or all int8.
+    if (net->layers()->Get(0)->weight()->dtype() == fb::DType_I8) {
+      pack_int8_network(net, packed.get(), m.kernels->block_panels_i8);
+      if (!options.skip_zero_inputs)
+        for (PackedDenseI8& l : packed->layers_i8) l.skip_zero_groups = false;
+    } else {
+      pack_float_network(net, packed.get(), options.skip_zero_inputs, m.kernels->block_panels);
+    }
     m.packed[role] = std::move(packed);
   }
   return Status::success();

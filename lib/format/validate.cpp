@@ -120,6 +120,11 @@ Status check_tensor(const fb::Tensor* t, const std::string& what, std::uint64_t 
       if (is_weight && !per_row) return invalid(what, ": weight scales must be per output row");
       if (is_weight && t->offsets()) return invalid(what, ": weights are symmetric and take no offsets");
       if (!is_weight && per_row) return invalid(what, ": database scales must be per column");
+      if (is_weight) {
+        for (std::uint64_t i = 0; i < expected; ++i)
+          if (t->i8()->Get(static_cast<flatbuffers::uoffset_t>(i)) == -128)
+            return invalid(what, ": value ", i, " is -128; int8 weights are symmetric, in [-127, 127]");
+      }
       return check_scales(t, per_row ? rows : cols, what);
     }
   }
@@ -227,8 +232,10 @@ Status check_network(const fb::Network* net, NetworkInfo* info) {
     if (const fb::ActivationQuant* q = d->input_quant()) {
       if (!(std::isfinite(q->scale()) && q->scale() > 0.0f))
         return invalid(what, ": input activation scale is ", q->scale(), ", expected a positive finite number");
-      if (q->qmin() < -128 || q->qmax() > 255 || q->qmin() >= q->qmax() || q->qmax() - q->qmin() > 255)
-        return invalid(what, ": input activation range [", q->qmin(), ", ", q->qmax(), "] does not fit 8 bits");
+      // Every kernel path takes |q| <= 127 (the maddubs paths multiply |q| by sign-adjusted
+      // weights, which must not overflow a signed byte).
+      if (q->qmin() < -127 || q->qmax() > 127 || q->qmin() >= q->qmax())
+        return invalid(what, ": input activation range [", q->qmin(), ", ", q->qmax(), "] is not inside [-127, 127]");
       layer.quantised_input = true;
       layer.input_scale = q->scale();
       layer.input_qmin = q->qmin();

@@ -16,7 +16,7 @@
 #endif
 
 #if defined(LMM_HAVE_SSE2) || defined(LMM_HAVE_SSE41) || defined(LMM_HAVE_AVX2) || \
-    defined(LMM_HAVE_AVX512) || defined(LMM_HAVE_NEON) || defined(LMM_HAVE_NEON64)
+    defined(LMM_HAVE_AVX512) || defined(LMM_HAVE_NEON) || defined(LMM_HAVE_NEON64)  // xsimd's arch tags
 #include <xsimd/xsimd.hpp>
 #endif
 
@@ -26,18 +26,40 @@ extern template struct Kernels<xsimd::sse2>;
 #endif
 #if defined(LMM_HAVE_SSE41)
 extern template struct Kernels<xsimd::sse4_1>;
+struct OpsSse41;
+extern template struct KernelsI8<OpsSse41>;
 #endif
 #if defined(LMM_HAVE_AVX2)
 extern template struct Kernels<xsimd::fma3<xsimd::avx2>>;
+struct OpsAvx2;
+extern template struct KernelsI8<OpsAvx2>;
+#endif
+#if defined(LMM_HAVE_AVXVNNI)
+struct OpsAvxVnni;
+extern template struct KernelsI8<OpsAvxVnni>;
 #endif
 #if defined(LMM_HAVE_AVX512)
 extern template struct Kernels<xsimd::avx512bw>;
+struct OpsAvx512Bw;
+extern template struct KernelsI8<OpsAvx512Bw>;
+#endif
+#if defined(LMM_HAVE_AVX512VNNI)
+struct OpsAvx512Vnni;
+extern template struct KernelsI8<OpsAvx512Vnni>;
 #endif
 #if defined(LMM_HAVE_NEON)
 extern template struct Kernels<xsimd::neon>;
+struct OpsNeon;
+extern template struct KernelsI8<OpsNeon>;
 #endif
 #if defined(LMM_HAVE_NEON64)
 extern template struct Kernels<xsimd::neon64>;
+struct OpsNeon64;
+extern template struct KernelsI8<OpsNeon64>;
+#endif
+#if defined(LMM_HAVE_NEONDOT)
+struct OpsNeonDot;
+extern template struct KernelsI8<OpsNeonDot>;
 #endif
 }  // namespace lmm::detail
 
@@ -182,53 +204,73 @@ KernelPath default_kernel_path() noexcept {
 
 namespace detail {
 
+namespace {
+
+// A path's table: its float kernels F (Kernels<Arch>) and int8 kernels I (KernelsI8<Ops>).
+template <class F, class I>
+KernelSet make_set(KernelPath path) {
+  return KernelSet{path, F::block_panels, &F::dense_single, &F::dense_batch,
+                   I::block_panels, &I::dense_single, &I::dense_batch};
+}
+
+}  // namespace
+
 const KernelSet* kernel_set(KernelPath path) noexcept {
   switch (path) {
     case KernelPath::Scalar: {
-      static const KernelSet set{path, Kernels<ScalarArch>::block_panels, &Kernels<ScalarArch>::dense_single, &Kernels<ScalarArch>::dense_batch};
+      static const KernelSet set = make_set<Kernels<ScalarArch>, KernelsI8<ScalarI8>>(path);
       return &set;
     }
 #if defined(LMM_HAVE_SSE2)
     case KernelPath::SSE2: {
-      static const KernelSet set{path, Kernels<xsimd::sse2>::block_panels, &Kernels<xsimd::sse2>::dense_single, &Kernels<xsimd::sse2>::dense_batch};
+      static const KernelSet set = make_set<Kernels<xsimd::sse2>, KernelsI8<ScalarI8>>(path);
       return &set;
     }
 #endif
 #if defined(LMM_HAVE_SSE41)
     case KernelPath::SSE41: {
-      static const KernelSet set{path, Kernels<xsimd::sse4_1>::block_panels, &Kernels<xsimd::sse4_1>::dense_single, &Kernels<xsimd::sse4_1>::dense_batch};
+      static const KernelSet set = make_set<Kernels<xsimd::sse4_1>, KernelsI8<OpsSse41>>(path);
       return &set;
     }
 #endif
 #if defined(LMM_HAVE_AVX2)
-    case KernelPath::AVX2:
+    case KernelPath::AVX2: {
+      static const KernelSet set = make_set<Kernels<xsimd::fma3<xsimd::avx2>>, KernelsI8<OpsAvx2>>(path);
+      return &set;
+    }
+#endif
+#if defined(LMM_HAVE_AVX2) && defined(LMM_HAVE_AVXVNNI)
     case KernelPath::AVXVNNI: {
-      using K = Kernels<xsimd::fma3<xsimd::avx2>>;
-      static const KernelSet avx2{KernelPath::AVX2, K::block_panels, &K::dense_single, &K::dense_batch};
-      static const KernelSet vnni{KernelPath::AVXVNNI, K::block_panels, &K::dense_single, &K::dense_batch};
-      return path == KernelPath::AVX2 ? &avx2 : &vnni;
+      static const KernelSet set = make_set<Kernels<xsimd::fma3<xsimd::avx2>>, KernelsI8<OpsAvxVnni>>(path);
+      return &set;
     }
 #endif
 #if defined(LMM_HAVE_AVX512)
-    case KernelPath::AVX512:
+    case KernelPath::AVX512: {
+      static const KernelSet set = make_set<Kernels<xsimd::avx512bw>, KernelsI8<OpsAvx512Bw>>(path);
+      return &set;
+    }
+#endif
+#if defined(LMM_HAVE_AVX512) && defined(LMM_HAVE_AVX512VNNI)
     case KernelPath::AVX512VNNI: {
-      using K = Kernels<xsimd::avx512bw>;
-      static const KernelSet avx512{KernelPath::AVX512, K::block_panels, &K::dense_single, &K::dense_batch};
-      static const KernelSet vnni{KernelPath::AVX512VNNI, K::block_panels, &K::dense_single, &K::dense_batch};
-      return path == KernelPath::AVX512 ? &avx512 : &vnni;
+      static const KernelSet set = make_set<Kernels<xsimd::avx512bw>, KernelsI8<OpsAvx512Vnni>>(path);
+      return &set;
     }
 #endif
 #if defined(LMM_HAVE_NEON64)
-    case KernelPath::NEON:
-    case KernelPath::NEONDOT: {
-      using K = Kernels<xsimd::neon64>;
-      static const KernelSet neon{KernelPath::NEON, K::block_panels, &K::dense_single, &K::dense_batch};
-      static const KernelSet dot{KernelPath::NEONDOT, K::block_panels, &K::dense_single, &K::dense_batch};
-      return path == KernelPath::NEON ? &neon : &dot;
+    case KernelPath::NEON: {
+      static const KernelSet set = make_set<Kernels<xsimd::neon64>, KernelsI8<OpsNeon64>>(path);
+      return &set;
     }
+#if defined(LMM_HAVE_NEONDOT)
+    case KernelPath::NEONDOT: {
+      static const KernelSet set = make_set<Kernels<xsimd::neon64>, KernelsI8<OpsNeonDot>>(path);
+      return &set;
+    }
+#endif
 #elif defined(LMM_HAVE_NEON)
     case KernelPath::NEON: {
-      static const KernelSet set{path, Kernels<xsimd::neon>::block_panels, &Kernels<xsimd::neon>::dense_single, &Kernels<xsimd::neon>::dense_batch};
+      static const KernelSet set = make_set<Kernels<xsimd::neon>, KernelsI8<OpsNeon>>(path);
       return &set;
     }
 #endif

@@ -18,11 +18,32 @@ using DenseSingleFn = void (*)(const PackedDense& layer, const float* in, float*
 using DenseBatchFn = void (*)(const PackedDense& layer, const float* in, std::size_t in_stride,
                               float* out, std::size_t out_stride, std::size_t rows);
 
+// int8: quantises the float input (`quantised` has room for rows x inputs_padded bytes), runs the
+// integer product, and writes float outputs; bit-identical on every path.
+using DenseI8SingleFn = void (*)(const PackedDenseI8& layer, const float* in, float* out,
+                                 std::uint8_t* quantised, std::uint32_t* nonzero);
+using DenseI8BatchFn = void (*)(const PackedDenseI8& layer, const float* in, std::size_t in_stride,
+                                float* out, std::size_t out_stride, std::size_t rows,
+                                std::uint8_t* quantised);
+
 struct KernelSet {
   KernelPath path;
   std::uint32_t block_panels;  // the weight layout these kernels stream (kernels/packed.h)
   DenseSingleFn dense_single;
   DenseBatchFn dense_batch;
+  std::uint32_t block_panels_i8;
+  DenseI8SingleFn dense_i8_single;
+  DenseI8BatchFn dense_i8_batch;
+};
+
+// int8 kernels of one path; Ops is the instruction set's dot-product step (kernels_i8_impl.hpp).
+template <class Ops>
+struct KernelsI8 {
+  static const std::uint32_t block_panels;
+  static void dense_single(const PackedDenseI8& layer, const float* in, float* out, std::uint8_t* quantised,
+                           std::uint32_t* nonzero);
+  static void dense_batch(const PackedDenseI8& layer, const float* in, std::size_t in_stride, float* out,
+                          std::size_t out_stride, std::size_t rows, std::uint8_t* quantised);
 };
 
 // nullptr when the path is not compiled into this build.
@@ -45,6 +66,16 @@ struct Kernels {
 namespace lmm::detail {
 template <>
 const std::uint32_t Kernels<ScalarArch>::block_panels;
+
+struct ScalarI8 {};
+template <>
+const std::uint32_t KernelsI8<ScalarI8>::block_panels;
+template <>
+void KernelsI8<ScalarI8>::dense_single(const PackedDenseI8& layer, const float* in, float* out, std::uint8_t* quantised,
+                                       std::uint32_t* nonzero);
+template <>
+void KernelsI8<ScalarI8>::dense_batch(const PackedDenseI8& layer, const float* in, std::size_t in_stride, float* out,
+                                      std::size_t out_stride, std::size_t rows, std::uint8_t* quantised);
 template <>
 void Kernels<ScalarArch>::dense_single(const PackedDense& layer, const float* in, float* out,
                                        std::uint32_t* nonzero);

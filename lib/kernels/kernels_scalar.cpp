@@ -2,6 +2,7 @@
 // without NEON, for instance) and the baseline the SIMD paths are measured against. Same packed
 // layout and the same order of operations per output as the SIMD paths.
 #include <cmath>
+#include <cstring>
 
 #include "kernels/kernels.h"
 
@@ -61,6 +62,58 @@ template <>
 void Kernels<ScalarArch>::dense_batch(const PackedDense& layer, const float* in, std::size_t in_stride,
                                       float* out, std::size_t out_stride, std::size_t rows) {
   for (std::size_t r = 0; r < rows; ++r) dense_row(layer, in + r * in_stride, out + r * out_stride, nullptr, layer.inputs);
+}
+
+// int8 without SIMD: the same packed layout, the same arithmetic as the reference.
+namespace {
+
+void quantise_row_scalar(const PackedDenseI8& layer, const float* in, std::int8_t* q) noexcept {
+  for (std::uint32_t i = 0; i < layer.inputs; ++i) {
+    const float r = std::nearbyint(in[i] * layer.inverse_input_scale);
+    const float c = std::fmin(std::fmax(r, static_cast<float>(layer.qmin)), static_cast<float>(layer.qmax));
+    q[i] = static_cast<std::int8_t>(c);
+  }
+  for (std::uint32_t i = layer.inputs; i < layer.inputs_padded; ++i) q[i] = 0;
+}
+
+void dense_i8_row(const PackedDenseI8& layer, const std::int8_t* q, float* out) noexcept {
+  for (std::uint32_t b = 0; b < layer.block_count(); ++b) {
+    const std::uint32_t width = layer.block_width(b), first = b * layer.block_panels * kPanel;
+    const std::int8_t* block = layer.block(b);
+    for (std::uint32_t k = 0; k < width; ++k) {
+      std::int32_t acc = 0;
+      for (std::uint32_t g = 0; g < layer.groups(); ++g) {
+        const std::int8_t* w = block + (std::size_t(g) * width + k) * 4;
+        for (int j = 0; j < 4; ++j) acc += std::int32_t(q[4 * g + j]) * std::int32_t(w[j]);
+      }
+      const std::uint32_t o = first + k;
+      const float scaled = static_cast<float>(acc) * layer.scale[o];
+      out[o] = activate_scalar(scaled + layer.bias[o], layer.activation);
+    }
+  }
+}
+
+}  // namespace
+
+template <>
+const std::uint32_t KernelsI8<ScalarI8>::block_panels = 1;
+
+template <>
+void KernelsI8<ScalarI8>::dense_single(const PackedDenseI8& layer, const float* in, float* out, std::uint8_t* quantised,
+                                       std::uint32_t*) {
+  std::int8_t* q = reinterpret_cast<std::int8_t*>(quantised);
+  quantise_row_scalar(layer, in, q);
+  dense_i8_row(layer, q, out);
+}
+
+template <>
+void KernelsI8<ScalarI8>::dense_batch(const PackedDenseI8& layer, const float* in, std::size_t in_stride, float* out,
+                                      std::size_t out_stride, std::size_t rows, std::uint8_t* quantised) {
+  std::int8_t* q = reinterpret_cast<std::int8_t*>(quantised);
+  for (std::size_t r = 0; r < rows; ++r) {
+    quantise_row_scalar(layer, in + r * in_stride, q);
+    dense_i8_row(layer, q, out + r * out_stride);
+  }
 }
 
 }  // namespace lmm::detail

@@ -47,12 +47,48 @@ struct PackedDense {
   }
 };
 
+// int8 weights (symmetric, per output channel) and int8 activations. Inputs are taken in groups
+// of 4 (the dot-product instructions' width), padded with zero weights; outputs are padded to
+// panels of 16 and grouped into blocks as for float. Block b holds, for every group g, for every
+// output k of the block, the 4 weights of that group:
+//   weights[block_offset(b) + (g * block_width(b) + k) * 4 + j] = W[first(b) + k][4 g + j]
+// so one group costs one broadcast of 4 input bytes and one dot-product instruction per register.
+// out[o] = float(sum_i q_i w_oi) * scale[o] + bias[o] with scale[o] = s_w[o] * s_in (the format's
+// arithmetic, reproduced bit for bit by every path).
+struct PackedDenseI8 {
+  std::uint32_t inputs = 0, inputs_padded = 0;
+  std::uint32_t outputs = 0, outputs_padded = 0;
+  Activation activation = Activation::None;
+  float input_scale = 1.0f, inverse_input_scale = 1.0f;
+  int qmin = -127, qmax = 127;
+  bool skip_zero_groups = false;  // the input comes out of a ReLU
+  std::uint32_t block_panels = 1;
+  AlignedVector<std::int8_t> weights;
+  AlignedVector<float> scale;               // [outputs_padded], 0 in the padding
+  AlignedVector<float> bias;                // [outputs_padded]
+  AlignedVector<std::int32_t> weight_sums;  // [outputs_padded]: sum_i w_oi, for inputs offset by 128
+
+  std::uint32_t groups() const noexcept { return inputs_padded / 4; }
+  std::uint32_t panel_count() const noexcept { return outputs_padded / kPanel; }
+  std::uint32_t block_count() const noexcept { return (panel_count() + block_panels - 1) / block_panels; }
+  std::uint32_t block_width(std::uint32_t b) const noexcept {
+    const std::uint32_t left = panel_count() - b * block_panels;
+    return (left < block_panels ? left : block_panels) * kPanel;
+  }
+  const std::int8_t* block(std::uint32_t b) const noexcept {
+    return weights.data() + std::size_t(b) * block_panels * kPanel * inputs_padded;
+  }
+};
+
 struct PackedNetwork {
   NetworkRole role = NetworkRole::Decompressor;
-  std::vector<PackedDense> layers;
+  std::vector<PackedDense> layers;       // float networks
+  std::vector<PackedDenseI8> layers_i8;  // int8 networks (then input normalisation is not folded)
+  std::vector<float> input_mean, input_std;
   std::uint32_t inputs = 0;
   std::uint32_t outputs = 0;
-  std::uint32_t max_width_padded = 0;  // widest layer output, padded
+  std::uint32_t max_width_padded = 0;  // widest layer output (or input), padded
+  bool int8() const noexcept { return !layers_i8.empty(); }
   // Output de-normalisation that could not be folded into the last layer (it has an activation).
   std::vector<float> output_mean, output_std;
   std::size_t bytes() const noexcept;

@@ -48,12 +48,36 @@ def write_float_case(out: Path, name: str, role: str, sizes: list, activation: s
         "activation": activation, "seed": seed, "computed_by": "numpy float64"}))
 
 
+def write_int8_case(out: Path, name: str, sizes: list, seed: int, rows: int = 32) -> None:
+    """A post-training-quantised decompressor and the trainer's exact emulation of the runtime."""
+    from . import quantise
+    m = _model_for("decompressor", sizes, "relu", seed)
+    rng = np.random.default_rng(seed + 2000)
+    net = m.networks[0]
+    calib = (net.input_mean + net.input_std * rng.normal(size=(2000, sizes[0]))).astype(np.float32)
+    m.networks = [quantise.quantise_network(net, calib)]
+    inputs = (net.input_mean + net.input_std * rng.normal(size=(rows, sizes[0]))).astype(np.float32)
+    inputs[:4] *= 40.0  # far out of range: exercises the clamps
+    outputs = quantise.emulate_network(m.networks[0], inputs)
+    lmmfile.write(out / f"{name}.lmm", m)
+    inputs.tofile(out / f"{name}.in.f32")
+    outputs.tofile(out / f"{name}.out.f32")
+    (out / f"{name}.json").write_text(json.dumps({"role": "decompressor", "rows": rows, "inputs": sizes[0],
+                                                  "outputs": sizes[-1], "computed_by": "numpy int8 emulation"}))
+
+
+INT8_CASES = {"int8_decompressor_59_512_338": [59, 512, 338], "int8_odd_30_37_19_68": [30, 37, 19, 68]}
+
+
 def write_all(out) -> list:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     names = []
     for i, (name, (role, sizes, act)) in enumerate(FLOAT_CASES.items()):
         write_float_case(out, name, role, sizes, act, seed=100 + i)
+        names.append(name)
+    for i, (name, sizes) in enumerate(INT8_CASES.items()):
+        write_int8_case(out, name, sizes, seed=200 + i)
         names.append(name)
     from . import golden_torch  # trained-model golden vectors (PyTorch outputs)
     names += golden_torch.write_all(out)

@@ -1,0 +1,228 @@
+// int8 dense-layer kernel bodies, generic over an instruction set's dot-product step `Ops`.
+// Included only by the per-instruction-set translation units, which define their Ops before
+// including this file and end with `template struct KernelsI8<Ops>;`. Ops provides:
+//   using Arch = <xsimd architecture, for the float epilogue>;  using V = <int32 register>;
+//   L (int32 lanes = outputs per register), kOffset (dot takes unsigned inputs: signed ones are
+//   stored as q + 128 and 128 * sum(w) is subtracted after; inputs after a ReLU are stored as they
+//   are, so skipping all-zero groups stays exact), zero(), load(const int8_t*),
+//   broadcast4(const uint8_t*), dot(acc, x, w), store_q(V, uint8_t*, bool offset)
+// Every float operation matches lib/format/reference.cpp's int8 arithmetic exactly (a product,
+// then a sum, no fused multiply-add), so all paths give bit-identical results.
+#pragma once
+
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+
+#include <xsimd/xsimd.hpp>
+
+#include "kernels/kernels.h"
+
+#ifndef LMM_I8_ACCUMULATORS
+#define LMM_I8_ACCUMULATORS 8
+#endif
+#ifndef LMM_I8_BATCH_ROWS
+#define LMM_I8_BATCH_ROWS 4
+#endif
+#ifndef LMM_I8_BATCH_REGS
+#define LMM_I8_BATCH_REGS 2
+#endif
+
+namespace lmm::detail {
+namespace {
+
+template <class Ops>
+inline bool offset_inputs(const PackedDenseI8& layer) noexcept {
+  return Ops::kOffset && layer.qmin < 0;
+}
+
+inline std::uint8_t encode(int q, bool offset) noexcept {
+  return static_cast<std::uint8_t>(offset ? q + 128 : static_cast<std::uint8_t>(static_cast<std::int8_t>(q)));
+}
+
+// q_i = clamp(rint(v_i * (1 / s)), qmin, qmax), stored as the path's encoding; padding encodes 0.
+template <class Ops>
+inline void quantise_row(const PackedDenseI8& layer, const float* in, std::uint8_t* q) noexcept {
+  using BF = xsimd::batch<float, typename Ops::Arch>;
+  using BI = xsimd::batch<std::int32_t, typename Ops::Arch>;
+  constexpr std::uint32_t L = Ops::L;
+  const bool offset = offset_inputs<Ops>(layer);
+  const BF inv(layer.inverse_input_scale), lo(static_cast<float>(layer.qmin)), hi(static_cast<float>(layer.qmax));
+  std::uint32_t i = 0;
+  for (; i + L <= layer.inputs; i += L) {
+    const BF t = BF::load_unaligned(in + i) * inv;
+    const BF r = xsimd::min(xsimd::max(xsimd::nearbyint(t), lo), hi);
+    Ops::store_q(static_cast<typename Ops::V>(xsimd::batch_cast<std::int32_t>(r)), q + i, offset);
+  }
+  for (; i < layer.inputs; ++i) {
+    const float r = std::nearbyint(in[i] * layer.inverse_input_scale);
+    const float c = std::fmin(std::fmax(r, static_cast<float>(layer.qmin)), static_cast<float>(layer.qmax));
+    q[i] = encode(static_cast<int>(c), offset);
+  }
+  for (; i < layer.inputs_padded; ++i) q[i] = encode(0, offset);
+  (void)sizeof(BI);
+}
+
+// Groups of 4 inputs that are not all zero (layers after a ReLU: never offset).
+inline std::uint32_t nonzero_groups(const std::uint8_t* q, std::uint32_t groups, std::uint32_t* idx) noexcept {
+  const std::uint32_t zero = 0u;
+  std::uint32_t count = 0;
+  for (std::uint32_t g = 0; g < groups; ++g) {
+    std::uint32_t word;
+    std::memcpy(&word, q + 4 * g, 4);
+    idx[count] = g;
+    count += word != zero ? 1u : 0u;
+  }
+  return count;
+}
+
+template <class Ops>
+inline void epilogue(const PackedDenseI8& layer, typename Ops::V acc, std::uint32_t o, float* out) noexcept {
+  using BF = xsimd::batch<float, typename Ops::Arch>;
+  using BI = xsimd::batch<std::int32_t, typename Ops::Arch>;
+  BI a(acc);
+  if (offset_inputs<Ops>(layer)) a = a - (BI::load_aligned(layer.weight_sums.data() + o) << 7);
+  BF f = xsimd::batch_cast<float>(a);
+  f = f * BF::load_aligned(layer.scale.data() + o);
+  f = f + BF::load_aligned(layer.bias.data() + o);
+  if (layer.activation == Activation::ReLU) f = xsimd::max(f, BF(0.0f));
+  f.store_unaligned(out + o);
+  if (layer.activation == Activation::ELU) {
+    // exp must be libm's, bit for bit with the reference: scalar, and rare (compressors).
+    for (std::uint32_t k = 0; k < Ops::L; ++k) {
+      const float v = out[o + k];
+      out[o + k] = v > 0.0f ? v : std::exp(v) - 1.0f;
+    }
+  }
+}
+
+template <class Ops, int K>
+inline void single_block_i8(const PackedDenseI8& layer, std::uint32_t b, const std::uint8_t* q,
+                            const std::uint32_t* idx, std::uint32_t count, float* out) noexcept {
+  constexpr std::size_t reg_bytes = std::size_t(Ops::L) * 4;
+  const std::size_t row = std::size_t(K) * reg_bytes;
+  const std::int8_t* block = layer.block(b);
+  typename Ops::V acc[K];
+  for (int k = 0; k < K; ++k) acc[k] = Ops::zero();
+  if (idx != nullptr) {
+    for (std::uint32_t c = 0; c < count; ++c) {
+      const std::uint32_t g = idx[c];
+      const typename Ops::V x = Ops::broadcast4(q + 4 * g);
+      const std::int8_t* w = block + g * row;
+      for (int k = 0; k < K; ++k) acc[k] = Ops::dot(acc[k], x, Ops::load(w + k * reg_bytes));
+    }
+  } else {
+    for (std::uint32_t g = 0; g < count; ++g) {
+      const typename Ops::V x = Ops::broadcast4(q + 4 * g);
+      const std::int8_t* w = block + g * row;
+      for (int k = 0; k < K; ++k) acc[k] = Ops::dot(acc[k], x, Ops::load(w + k * reg_bytes));
+    }
+  }
+  const std::uint32_t first = b * layer.block_panels * kPanel;
+  for (int k = 0; k < K; ++k) epilogue<Ops>(layer, acc[k], first + static_cast<std::uint32_t>(k) * Ops::L, out);
+}
+
+template <class Ops, int K>
+inline void single_block_i8_any(int regs, const PackedDenseI8& layer, std::uint32_t b, const std::uint8_t* q,
+                                const std::uint32_t* idx, std::uint32_t count, float* out) noexcept {
+  if constexpr (K > 0) {
+    if (regs == K) {
+      single_block_i8<Ops, K>(layer, b, q, idx, count, out);
+    } else {
+      single_block_i8_any<Ops, K - 1>(regs, layer, b, q, idx, count, out);
+    }
+  }
+}
+
+template <class Ops, int ROWS, int REGS>
+inline void batch_tile_i8(const PackedDenseI8& layer, std::uint32_t b, std::uint32_t column, const std::uint8_t* q,
+                          std::size_t q_stride, float* out, std::size_t out_stride) noexcept {
+  constexpr std::size_t reg_bytes = std::size_t(Ops::L) * 4;
+  const std::size_t row = std::size_t(layer.block_width(b)) * 4;
+  const std::int8_t* block = layer.block(b) + std::size_t(column) * 4;
+  typename Ops::V acc[ROWS][REGS];
+  for (int r = 0; r < ROWS; ++r)
+    for (int c = 0; c < REGS; ++c) acc[r][c] = Ops::zero();
+  for (std::uint32_t g = 0; g < layer.groups(); ++g) {
+    typename Ops::V w[REGS];
+    for (int c = 0; c < REGS; ++c) w[c] = Ops::load(block + g * row + c * reg_bytes);
+    for (int r = 0; r < ROWS; ++r) {
+      const typename Ops::V x = Ops::broadcast4(q + r * q_stride + 4 * g);
+      for (int c = 0; c < REGS; ++c) acc[r][c] = Ops::dot(acc[r][c], x, w[c]);
+    }
+  }
+  const std::uint32_t first = b * layer.block_panels * kPanel + column;
+  for (int r = 0; r < ROWS; ++r)
+    for (int c = 0; c < REGS; ++c)
+      epilogue<Ops>(layer, acc[r][c], first + static_cast<std::uint32_t>(c) * Ops::L, out + r * out_stride);
+}
+
+template <class Ops, int ROWS, int REGS>
+inline void batch_rows_i8(std::size_t left, const PackedDenseI8& layer, std::uint32_t b, std::uint32_t column,
+                          const std::uint8_t* q, std::size_t q_stride, float* out, std::size_t out_stride) noexcept {
+  if constexpr (ROWS > 0) {
+    if (left == ROWS) {
+      batch_tile_i8<Ops, ROWS, REGS>(layer, b, column, q, q_stride, out, out_stride);
+    } else {
+      batch_rows_i8<Ops, ROWS - 1, REGS>(left, layer, b, column, q, q_stride, out, out_stride);
+    }
+  }
+}
+
+template <class Ops, int REGS>
+inline void batch_columns_i8(const PackedDenseI8& layer, std::uint32_t b, std::uint32_t column, const std::uint8_t* q,
+                             std::size_t q_stride, float* out, std::size_t out_stride, std::size_t rows) noexcept {
+  constexpr int ROWS = LMM_I8_BATCH_ROWS;
+  std::size_t r = 0;
+  for (; r + ROWS <= rows; r += ROWS)
+    batch_tile_i8<Ops, ROWS, REGS>(layer, b, column, q + r * q_stride, q_stride, out + r * out_stride, out_stride);
+  if (r < rows)
+    batch_rows_i8<Ops, ROWS - 1, REGS>(rows - r, layer, b, column, q + r * q_stride, q_stride, out + r * out_stride, out_stride);
+}
+
+}  // namespace
+
+template <class Ops>
+const std::uint32_t KernelsI8<Ops>::block_panels =
+    LMM_I8_ACCUMULATORS / (kPanel / Ops::L) > 0 ? LMM_I8_ACCUMULATORS / (kPanel / Ops::L) : 1;
+
+template <class Ops>
+void KernelsI8<Ops>::dense_single(const PackedDenseI8& layer, const float* in, float* out, std::uint8_t* q,
+                                  std::uint32_t* nonzero) {
+  constexpr int PANEL_REGS = static_cast<int>(kPanel / Ops::L);
+  constexpr int K = LMM_I8_ACCUMULATORS / PANEL_REGS * PANEL_REGS;
+  quantise_row<Ops>(layer, in, q);
+  const std::uint32_t* idx = nullptr;
+  std::uint32_t count = layer.groups();
+  if (layer.skip_zero_groups && !offset_inputs<Ops>(layer)) {
+    count = nonzero_groups(q, layer.groups(), nonzero);
+    idx = nonzero;
+  }
+  for (std::uint32_t b = 0; b < layer.block_count(); ++b) {
+    const int regs = static_cast<int>(layer.block_width(b) / Ops::L);
+    if (regs == K) {
+      single_block_i8<Ops, K>(layer, b, q, idx, count, out);
+    } else {
+      single_block_i8_any<Ops, K - 1>(regs, layer, b, q, idx, count, out);
+    }
+  }
+}
+
+template <class Ops>
+void KernelsI8<Ops>::dense_batch(const PackedDenseI8& layer, const float* in, std::size_t in_stride, float* out,
+                                 std::size_t out_stride, std::size_t rows, std::uint8_t* q) {
+  constexpr int REGS = LMM_I8_BATCH_REGS;
+  constexpr int PANEL_REGS = static_cast<int>(kPanel / Ops::L);
+  static_assert((REGS * Ops::L) % kPanel == 0, "a batch tile must cover whole panels");
+  constexpr std::uint32_t TILE = static_cast<std::uint32_t>(REGS) * Ops::L;
+  const std::size_t q_stride = layer.inputs_padded;
+  for (std::size_t r = 0; r < rows; ++r) quantise_row<Ops>(layer, in + r * in_stride, q + r * q_stride);
+  for (std::uint32_t b = 0; b < layer.block_count(); ++b) {
+    const std::uint32_t width = layer.block_width(b);
+    std::uint32_t c = 0;
+    for (; c + TILE <= width; c += TILE) batch_columns_i8<Ops, REGS>(layer, b, c, q, q_stride, out, out_stride, rows);
+    for (; c < width; c += kPanel) batch_columns_i8<Ops, PANEL_REGS>(layer, b, c, q, q_stride, out, out_stride, rows);
+  }
+}
+
+}  // namespace lmm::detail

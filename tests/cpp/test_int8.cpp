@@ -1,0 +1,174 @@
+// int8 networks: every path bit-identical to the reference's integer arithmetic and to the
+// trainer's emulation of it; bad int8 data refused at load.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <limits>
+#include <random>
+#include <sstream>
+
+#include "test_util.h"
+
+using namespace lmm;
+
+namespace {
+
+// Symmetric per-row int8 weights, and fixed activation scales (signed first layer, then ReLU).
+void quantise_spec(tools::ModelSpec& s, float in_scale = 0.03f, float hidden_scale = 0.02f) {
+  for (tools::NetworkSpec& n : s.networks) {
+    for (std::size_t l = 0; l < n.layers.size(); ++l) {
+      tools::LayerSpec& layer = n.layers[l];
+      tools::TensorSpec& w = layer.weight;
+      w.scales.assign(w.rows, 1.0f);
+      w.i8.assign(w.f32.size(), 0);
+      for (std::uint32_t r = 0; r < w.rows; ++r) {
+        float amax = 0.0f;
+        for (std::uint32_t c = 0; c < w.cols; ++c) amax = std::max(amax, std::fabs(w.f32[r * w.cols + c]));
+        const float scale = amax > 0 ? amax / 127.0f : 1.0f;
+        w.scales[r] = scale;
+        for (std::uint32_t c = 0; c < w.cols; ++c)
+          w.i8[r * w.cols + c] = static_cast<std::int8_t>(std::lround(w.f32[r * w.cols + c] / scale));
+      }
+      if (w.rows > 2)  // one all-zero output channel
+        for (std::uint32_t c = 0; c < w.cols; ++c) w.i8[w.cols + c] = 0;
+      w.f32.clear();
+      w.dtype = tools::SpecDType::I8;
+      layer.quantised_input = true;
+      layer.input_scale = l == 0 ? in_scale : hidden_scale;
+      layer.input_qmin = l == 0 ? -127 : 0;
+      layer.input_qmax = 127;
+    }
+  }
+}
+
+tools::ModelSpec int8_spec(unsigned seed, std::vector<std::uint32_t> hidden, std::uint32_t z) {
+  tools::ModelSpec s = test::small_spec(seed, 6, z, hidden, 8);
+  quantise_spec(s);
+  return s;
+}
+
+std::vector<float> random_inputs(std::mt19937& rng, std::size_t n) {
+  std::vector<float> v = test::random_floats(rng, n, -4.0f, 4.0f);
+  for (std::size_t i = 0; i < n; i += 7) v[i] *= 30.0f;  // beyond the clamps
+  return v;
+}
+
+}  // namespace
+
+TEST(Int8, EveryPathIsBitIdenticalToTheReference) {
+  const std::vector<std::vector<std::uint32_t>> shapes = {{512}, {37, 19}, {3}, {64, 64}, {100}};
+  for (std::size_t si = 0; si < shapes.size(); ++si) {
+    const tools::ModelSpec spec = int8_spec(31 + static_cast<unsigned>(si), shapes[si], si == 2 ? 1 : 5);
+    for (KernelPath path : available_kernel_paths()) {
+      for (bool skip : {true, false}) {
+        SCOPED_TRACE("shape " + std::to_string(si) + " on " + kernel_path_name(path) + (skip ? "" : " (dense)"));
+        LoadOptions o;
+        o.kernel_path = path;
+        o.skip_zero_inputs = skip;
+        auto m = test::load_spec(spec, o);
+        ASSERT_TRUE(m.ok()) << m.status().message();
+        ASSERT_EQ(m->network(NetworkRole::Decompressor)->layers[0].dtype, DType::I8);
+        const std::size_t xs = m->feature_size(), zs = m->latent_size(), ys = m->pose_size();
+        std::mt19937 rng(3);
+        for (std::size_t rows : {1u, 3u, 4u, 5u, 9u, 17u}) {
+          const std::vector<float> x = random_inputs(rng, rows * xs), z = random_inputs(rng, rows * zs);
+          Workspace ws(*m, 8);
+          std::vector<float> y(rows * ys), single(ys), ref(ys);
+          ASSERT_TRUE(decompress_batch(*m, rows, x, z, ws, y).ok());
+          for (std::size_t r = 0; r < rows; ++r) {
+            std::vector<float> in(x.begin() + static_cast<std::ptrdiff_t>(r * xs), x.begin() + static_cast<std::ptrdiff_t>((r + 1) * xs));
+            in.insert(in.end(), z.begin() + static_cast<std::ptrdiff_t>(r * zs), z.begin() + static_cast<std::ptrdiff_t>((r + 1) * zs));
+            ASSERT_TRUE(reference_evaluate(*m, NetworkRole::Decompressor, in, ref).ok());
+            ASSERT_TRUE(decompress(*m, Span<const float>(in.data(), xs), Span<const float>(in.data() + xs, zs), ws, single).ok());
+            for (std::size_t k = 0; k < ys; ++k) {
+              ASSERT_EQ(single[k], ref[k]) << "row " << r << " output " << k;
+              ASSERT_EQ(y[r * ys + k], ref[k]) << rows << " rows, row " << r << " output " << k;
+            }
+          }
+        }
+      }
+    }
+  }
+}
+
+TEST(Int8, RuntimeMatchesTheTrainersEmulationBitForBit) {
+  ASSERT_FALSE(test::golden_dir().empty()) << "LMM_GOLDEN_DIR is not set (ctest's golden fixture sets it)";
+  int cases = 0;
+  std::ifstream index(test::golden_dir() + "/index.txt");
+  std::string line;
+  while (std::getline(index, line)) {
+    std::istringstream ls(line);
+    std::string name, role;
+    std::size_t rows = 0, inputs = 0, outputs = 0;
+    if (!(ls >> name >> role >> rows >> inputs >> outputs) || name.rfind("int8_", 0) != 0) continue;
+    ++cases;
+    const std::string base = test::golden_dir() + "/" + name;
+    const std::vector<float> in = test::read_floats(base + ".in.f32"), expected = test::read_floats(base + ".out.f32");
+    ASSERT_EQ(in.size(), rows * inputs);
+    for (KernelPath path : available_kernel_paths()) {
+      SCOPED_TRACE(name + " on " + kernel_path_name(path));
+      LoadOptions o;
+      o.kernel_path = path;
+      auto m = Model::load_file(base + ".lmm", o);
+      ASSERT_TRUE(m.ok()) << m.status().message();
+      const std::size_t xs = m->feature_size(), zs = m->latent_size();
+      ASSERT_EQ(xs + zs, inputs);
+      std::vector<float> x, z, y(rows * outputs);
+      for (std::size_t r = 0; r < rows; ++r) {
+        x.insert(x.end(), in.begin() + static_cast<std::ptrdiff_t>(r * inputs), in.begin() + static_cast<std::ptrdiff_t>(r * inputs + xs));
+        z.insert(z.end(), in.begin() + static_cast<std::ptrdiff_t>(r * inputs + xs), in.begin() + static_cast<std::ptrdiff_t>((r + 1) * inputs));
+      }
+      Workspace ws(*m, rows);
+      ASSERT_TRUE(decompress_batch(*m, rows, x, z, ws, y).ok());
+      EXPECT_EQ(std::memcmp(y.data(), expected.data(), y.size() * sizeof(float)), 0) << "batch differs";
+      std::vector<float> single(outputs);
+      for (std::size_t r = 0; r < rows; ++r) {
+        ASSERT_TRUE(decompress(*m, Span<const float>(x.data() + r * xs, xs), Span<const float>(z.data() + r * zs, zs), ws, single).ok());
+        EXPECT_EQ(std::memcmp(single.data(), expected.data() + r * outputs, outputs * sizeof(float)), 0) << "row " << r;
+      }
+    }
+  }
+  EXPECT_GE(cases, 2);
+}
+
+TEST(Int8, BadInt8DataIsRefused) {
+  auto expect = [](const tools::ModelSpec& s, const std::string& fragment) {
+    auto r = test::load_spec(s);
+    ASSERT_FALSE(r.ok());
+    EXPECT_EQ(r.status().code(), ErrorCode::InvalidModel);
+    EXPECT_NE(r.status().message().find(fragment), std::string::npos) << r.status().message();
+  };
+  tools::ModelSpec s = int8_spec(5, {16}, 3);
+  ASSERT_TRUE(test::load_spec(s).ok());
+  tools::ModelSpec t = s;
+  t.networks[0].layers[1].weight.scales[2] = std::numeric_limits<float>::quiet_NaN();
+  expect(t, "decompressor layer 2: weights: scale 2 is nan");
+  t = s;
+  t.networks[0].layers[1].weight.scales[0] = 0.0f;
+  expect(t, "decompressor layer 2: weights: scale 0 is 0");
+  t = s;
+  t.networks[0].layers[0].weight.i8.pop_back();
+  expect(t, "decompressor layer 1: weights have 479 values, expected 480");
+  t = s;
+  t.networks[0].layers[0].weight.i8[5] = -128;
+  expect(t, "value 5 is -128");
+  t = s;
+  t.networks[0].layers[1].input_qmax = 200;
+  expect(t, "input activation range [0, 200] is not inside [-127, 127]");
+  t = s;
+  t.networks[0].layers[0].input_scale = std::numeric_limits<float>::infinity();
+  expect(t, "input activation scale is inf");
+  t = s;
+  t.networks[0].layers[1].weight.scales.pop_back();
+  expect(t, "has 82 scales, expected 83");
+  // Mixed float and int8 layers in one network.
+  t = s;
+  tools::LayerSpec& l = t.networks[0].layers[1];
+  l.weight.dtype = tools::SpecDType::F32;
+  l.weight.f32.assign(l.weight.i8.size(), 0.5f);
+  l.weight.i8.clear();
+  l.weight.scales.clear();
+  expect(t, "a network is all float32 or all int8");
+}

@@ -1,0 +1,129 @@
+"""int8: weights (symmetric, per output channel), activations (per layer input, calibrated on
+the database), quantisation-aware fine-tuning, database storage (float16, int8, int4), and an
+exact emulation of the runtime's integer arithmetic (lib/format/reference.cpp):
+
+    q   = clamp(rint(v * (1 / s_in)), qmin, qmax)     float32, round half to even
+    acc = sum_i q_i w_oi                               exact
+    out = float(acc) * (s_w[o] * s_in) + bias[o]       a float32 product, then a float32 sum
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from . import lmmfile
+from .errors import UserError
+
+QMAX = 127  # every runtime path takes |q| <= 127
+
+
+def quantise_weights(w: np.ndarray) -> tuple:
+    """int8 [outputs, inputs] and float32 scales [outputs]; an all-zero row gets scale 1."""
+    w = np.asarray(w, np.float32)
+    amax = np.abs(w).max(axis=1)
+    scales = np.where(amax > 0, amax / QMAX, 1.0).astype(np.float32)
+    q = np.clip(np.rint(w / scales[:, None]), -QMAX, QMAX).astype(np.int8)
+    return q, scales
+
+
+def calibrate_scale(values: np.ndarray, percentile: float, signed: bool) -> float:
+    a = np.abs(values.reshape(-1)) if signed else np.maximum(values.reshape(-1), 0.0)
+    top = float(np.percentile(a, percentile)) if percentile < 100 else float(a.max())
+    return max(top, 1e-8) / QMAX
+
+
+def float_layer_inputs(net: lmmfile.Network, inputs: np.ndarray) -> list:
+    """The input of every layer of a float network (layer 0: the normalised input)."""
+    v = ((inputs.astype(np.float32) - net.input_mean) / net.input_std).astype(np.float32)
+    out = []
+    for layer in net.layers:
+        out.append(v)
+        v = v @ layer.weight.data.T + layer.bias
+        if layer.activation == "relu":
+            v = np.maximum(v, 0.0)
+        elif layer.activation == "elu":
+            v = np.where(v > 0.0, v, np.expm1(np.minimum(v, 0.0)))
+    return out
+
+
+def quantise_network(net: lmmfile.Network, calibration_inputs: np.ndarray, percentile: float = 99.99,
+                     scales: list | None = None) -> lmmfile.Network:
+    """Post-training quantisation (or, with `scales`, the activation scales a QAT run used)."""
+    acts = float_layer_inputs(net, calibration_inputs) if scales is None else None
+    layers = []
+    for i, layer in enumerate(net.layers):
+        signed = i == 0 or net.layers[i - 1].activation != "relu"
+        if scales is None:
+            s = calibrate_scale(acts[i], percentile, signed)
+            how = f"percentile {percentile:g} of |input| over {len(calibration_inputs)} frames"
+        else:
+            s = float(scales[i])
+            how = "quantisation-aware training (fixed calibrated scale)"
+        q, ws = quantise_weights(layer.weight.data)
+        layers.append(lmmfile.Dense(
+            weight=lmmfile.Tensor(q, "i8", scales=ws, scale_axis="row"), bias=layer.bias.astype(np.float32),
+            activation=layer.activation,
+            input_quant=lmmfile.ActivationQuant(scale=np.float32(s), qmin=-QMAX if signed else 0, qmax=QMAX,
+                                                calibration=how)))
+    return lmmfile.Network(role=net.role, layers=layers, input_mean=net.input_mean, input_std=net.input_std,
+                           output_mean=net.output_mean, output_std=net.output_std)
+
+
+def emulate_network(net: lmmfile.Network, inputs: np.ndarray, chunk: int = 8192) -> np.ndarray:
+    """The runtime's int8 arithmetic, bit for bit (integer sums are exact in float64 here)."""
+    f32 = np.float32
+    out = []
+    for start in range(0, len(inputs), chunk):
+        v = (inputs[start:start + chunk].astype(f32) - net.input_mean.astype(f32)) / net.input_std.astype(f32)
+        for layer in net.layers:
+            qz = layer.input_quant
+            s_in = f32(qz.scale)
+            inv = f32(1.0) / s_in
+            q = np.clip(np.rint((v * inv).astype(f32)), f32(qz.qmin), f32(qz.qmax))
+            acc = q.astype(np.float64) @ layer.weight.data.astype(np.float64).T   # exact: integers < 2^53
+            combined = (layer.weight.scales.astype(f32) * s_in).astype(f32)
+            scaled = (acc.astype(f32) * combined).astype(f32)
+            v = (scaled + layer.bias.astype(f32)).astype(f32)
+            if layer.activation == "relu":
+                v = np.where(v > f32(0), v, f32(0)).astype(f32)
+            elif layer.activation == "elu":
+                v = np.where(v > 0, v, (np.exp(v) - f32(1)).astype(f32)).astype(f32)
+        scaled = (v * net.output_std.astype(f32)).astype(f32)
+        out.append((scaled + net.output_mean.astype(f32)).astype(f32))
+    return np.concatenate(out)
+
+
+# -- database storage ------------------------------------------------------------------------
+
+def store(values: np.ndarray, dtype: str) -> lmmfile.Tensor:
+    """A [frames, dims] database tensor in f32, f16, i8 or i4 (per-column scale and offset)."""
+    v = np.asarray(values, np.float32)
+    if dtype == "f32":
+        return lmmfile.Tensor(v)
+    if dtype == "f16":
+        if np.abs(v).max(initial=0) > 65504:
+            raise UserError("values exceed float16's range")
+        return lmmfile.Tensor(v.astype(np.float16), "f16")
+    levels = {"i8": 127, "i4": 7}[dtype]
+    lo, hi = v.min(axis=0), v.max(axis=0)
+    offset = ((lo + hi) / 2).astype(np.float32)
+    scale = np.where(hi > lo, (hi - lo) / (2 * levels), 1.0).astype(np.float32)
+    q = np.clip(np.rint((v - offset) / scale), -levels, levels).astype(np.int8)
+    return lmmfile.Tensor(q, dtype, scales=scale, offsets=offset, scale_axis="col")
+
+
+def export_options(networks: list, db, z: np.ndarray, args) -> tuple:
+    """Applies export's --int8 / --x-dtype / --z-dtype; returns (networks, x, z, metadata notes)."""
+    notes = {}
+    x_t = store(db.x, args.x_dtype)
+    z_t = store(z, args.z_dtype)
+    notes["x_storage"], notes["z_storage"] = args.x_dtype, args.z_dtype
+    if args.int8:
+        dec = networks[0]
+        # Calibrate on what the runtime will see: the stored (dequantised) x and z.
+        rng = np.random.default_rng(0)
+        rows = rng.choice(db.frames, size=min(db.frames, 50000), replace=False)
+        calib = np.concatenate([x_t.dequantised()[rows], z_t.dequantised()[rows]], axis=1)
+        qat = getattr(args, "qat_scales", None)
+        networks = [quantise_network(dec, calib, percentile=getattr(args, "calibration", 99.99), scales=qat)] + networks[1:]
+        notes["weights"] = "int8 per-channel; " + networks[0].layers[0].input_quant.calibration
+    return networks, x_t, z_t, notes
