@@ -26,7 +26,7 @@ namespace lmm::bench {
 namespace {
 
 struct Options {
-  std::string model, raw, holden;
+  std::string model, raw, holden, int8;
 };
 
 constexpr std::size_t kBatches[] = {1, 8, 64, 256, 1024};
@@ -295,6 +295,19 @@ void register_all(bool quick) {
         benchmark::RegisterBenchmark(("peer/eigen/batch/" + std::to_string(n)).c_str(), peer_eigen, s.eigen.get(),
                                      &s.peer_inputs, in, out, n, macs_dense);
   }
+  if (!s.options.int8.empty()) {
+    // int8 kernels differ on every path (VNNI, AVX-VNNI, maddubs, ...): all of them.
+    const double groups_dense = macs_dense;
+    for (KernelPath p : available_kernel_paths()) {
+      const std::string name = kernel_path_name(p);
+      const Model* sparse = s.models.at("int8/" + name).get();
+      benchmark::RegisterBenchmark(("lmm_int8/" + name + "/single").c_str(), lmm_single, sparse, false, groups_dense);
+      for (std::size_t n : kBatches) {
+        if (quick && p == KernelPath::Scalar && n > 64) continue;
+        benchmark::RegisterBenchmark(("lmm_int8/" + name + "/batch/" + std::to_string(n)).c_str(), lmm_batch, sparse, n, groups_dense);
+      }
+    }
+  }
   if (s.holden) {
     double hnz = 1.0;
     const double h_sparse = sparse_macs(s.holden_net, s.holden_inputs, 512, &hnz);
@@ -342,12 +355,14 @@ int main(int argc, char** argv) {
   std::vector<char*> rest{argv[0]};
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    if ((a == "--model" || a == "--raw" || a == "--holden") && i + 1 < argc) {
-      (a == "--model" ? suite.options.model : a == "--raw" ? suite.options.raw : suite.options.holden) = argv[++i];
+    if ((a == "--model" || a == "--raw" || a == "--holden" || a == "--int8") && i + 1 < argc) {
+      (a == "--model" ? suite.options.model : a == "--raw" ? suite.options.raw : a == "--int8" ? suite.options.int8 : suite.options.holden) = argv[++i];
     } else if (a == "--quick") {
       quick = true;
     } else if (a == "--help" || a == "-h") {
-      std::printf("usage: lmm_bench --model model.lmm --raw raw.lmm [--holden holden.lmm] [--quick] [benchmark flags]\n");
+      std::printf("usage: lmm_bench --model model.lmm --raw raw.lmm [--int8 model_int8.lmm] [--holden holden.lmm] [--quick]\n"
+                  "                 [benchmark flags]\n"
+                  "  --model  a float32 model (its network also runs the peers); --int8 the same network quantised\n");
       benchmark::Initialize(&argc, argv);
       return 0;
     } else {
@@ -362,9 +377,16 @@ int main(int argc, char** argv) {
     suite.models[kernel_path_name(p)] = load(suite.options.model, p, true);
     suite.models[std::string(kernel_path_name(p)) + "/dense"] = load(suite.options.model, p, false);
     if (!suite.options.holden.empty()) suite.models[std::string("holden/") + kernel_path_name(p)] = load(suite.options.holden, p, true);
+    if (!suite.options.int8.empty()) {
+      suite.models[std::string("int8/") + kernel_path_name(p)] = load(suite.options.int8, p, true);
+    }
   }
   suite.raw = load(suite.options.raw, KernelPath::Scalar, true);
   const Model& m = *suite.models.at("scalar");
+  if (m.network(NetworkRole::Decompressor) == nullptr || m.network(NetworkRole::Decompressor)->layers[0].dtype != DType::F32) {
+    std::fprintf(stderr, "lmm_bench: --model must be a float32 model (give an int8 one with --int8)\n");
+    return 1;
+  }
   if (m.database().frames != suite.raw->database().frames || m.pose_size() != suite.raw->pose_size()) {
     std::fprintf(stderr, "lmm_bench: %s and %s are not the same database\n", suite.options.model.c_str(), suite.options.raw.c_str());
     return 1;

@@ -117,7 +117,7 @@ const float* run_network(const Model::Impl& m, const detail::PackedNetwork& net,
     float* out = ws.pong();
     for (const detail::PackedDenseI8& layer : net.layers_i8) {
       if (rows == 1) {
-        m.kernels->dense_i8_single(layer, in, out, ws.quantised(), ws.indices());
+        m.kernels->dense_i8_single(layer, in, out, ws.quantised());
       } else {
         m.kernels->dense_i8_batch(layer, in, ws.width(), out, ws.width(), rows, ws.quantised());
       }

@@ -91,7 +91,7 @@ struct DatabaseInfo {
 struct LoadOptions {
   // Which kernels decompress with this model (Auto: default_kernel_path()).
   KernelPath kernel_path = KernelPath::Auto;
-  // Multiply only the non-zero inputs of layers that follow a ReLU (single-pose kernels).
+  // Multiply only the non-zero inputs of float layers that follow a ReLU (single-pose kernels).
   // Off gives the dense product, for measuring what the skipping saves.
   bool skip_zero_inputs = true;
 };

@@ -94,7 +94,6 @@ void pack_int8_network(const fb::Network* net, PackedNetwork* out, std::uint32_t
     p.inverse_input_scale = 1.0f / q->scale();  // as the reference: one float32 division
     p.qmin = q->qmin();
     p.qmax = q->qmax();
-    p.skip_zero_groups = l > 0 && static_cast<Activation>(net->layers()->Get(l - 1)->activation()) == Activation::ReLU;
     p.block_panels = block_panels;
     p.weights.assign(std::size_t(p.outputs_padded) * p.inputs_padded, 0);
     p.scale.assign(p.outputs_padded, 0.0f);
@@ -130,8 +129,6 @@ Status pack_networks(Model::Impl& m, const LoadOptions& options) {
     // validate_model made every network all float32 or all int8.
     if (net->layers()->Get(0)->weight()->dtype() == fb::DType_I8) {
       pack_int8_network(net, packed.get(), m.kernels->block_panels_i8);
-      if (!options.skip_zero_inputs)
-        for (PackedDenseI8& l : packed->layers_i8) l.skip_zero_groups = false;
     } else {
       pack_float_network(net, packed.get(), options.skip_zero_inputs, m.kernels->block_panels);
     }

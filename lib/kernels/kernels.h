@@ -21,7 +21,7 @@ using DenseBatchFn = void (*)(const PackedDense& layer, const float* in, std::si
 // int8: quantises the float input (`quantised` has room for rows x inputs_padded bytes), runs the
 // integer product, and writes float outputs; bit-identical on every path.
 using DenseI8SingleFn = void (*)(const PackedDenseI8& layer, const float* in, float* out,
-                                 std::uint8_t* quantised, std::uint32_t* nonzero);
+                                 std::uint8_t* quantised);
 using DenseI8BatchFn = void (*)(const PackedDenseI8& layer, const float* in, std::size_t in_stride,
                                 float* out, std::size_t out_stride, std::size_t rows,
                                 std::uint8_t* quantised);
@@ -40,8 +40,7 @@ struct KernelSet {
 template <class Ops>
 struct KernelsI8 {
   static const std::uint32_t block_panels;
-  static void dense_single(const PackedDenseI8& layer, const float* in, float* out, std::uint8_t* quantised,
-                           std::uint32_t* nonzero);
+  static void dense_single(const PackedDenseI8& layer, const float* in, float* out, std::uint8_t* quantised);
   static void dense_batch(const PackedDenseI8& layer, const float* in, std::size_t in_stride, float* out,
                           std::size_t out_stride, std::size_t rows, std::uint8_t* quantised);
 };
@@ -71,8 +70,7 @@ struct ScalarI8 {};
 template <>
 const std::uint32_t KernelsI8<ScalarI8>::block_panels;
 template <>
-void KernelsI8<ScalarI8>::dense_single(const PackedDenseI8& layer, const float* in, float* out, std::uint8_t* quantised,
-                                       std::uint32_t* nonzero);
+void KernelsI8<ScalarI8>::dense_single(const PackedDenseI8& layer, const float* in, float* out, std::uint8_t* quantised);
 template <>
 void KernelsI8<ScalarI8>::dense_batch(const PackedDenseI8& layer, const float* in, std::size_t in_stride, float* out,
                                       std::size_t out_stride, std::size_t rows, std::uint8_t* quantised);

@@ -99,8 +99,7 @@ template <>
 const std::uint32_t KernelsI8<ScalarI8>::block_panels = 1;
 
 template <>
-void KernelsI8<ScalarI8>::dense_single(const PackedDenseI8& layer, const float* in, float* out, std::uint8_t* quantised,
-                                       std::uint32_t*) {
+void KernelsI8<ScalarI8>::dense_single(const PackedDenseI8& layer, const float* in, float* out, std::uint8_t* quantised) {
   std::int8_t* q = reinterpret_cast<std::int8_t*>(quantised);
   quantise_row_scalar(layer, in, q);
   dense_i8_row(layer, q, out);

@@ -61,7 +61,6 @@ struct PackedDenseI8 {
   Activation activation = Activation::None;
   float input_scale = 1.0f, inverse_input_scale = 1.0f;
   int qmin = -127, qmax = 127;
-  bool skip_zero_groups = false;  // the input comes out of a ReLU
   std::uint32_t block_panels = 1;
   AlignedVector<std::int8_t> weights;
   AlignedVector<float> scale;               // [outputs_padded], 0 in the padding

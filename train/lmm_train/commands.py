@@ -72,6 +72,31 @@ def cmd_fit(args) -> int:
     return 0
 
 
+def cmd_finetune(args) -> int:
+    import torch
+    from . import fit, quantise
+    from .database import Database
+    db = Database.load(args.database)
+    src = Path(args.fit)
+    ck_path = src / "checkpoint.pt" if src.is_dir() else src
+    ck = fit.load_checkpoint(ck_path)
+    cfg = fit.FitConfig(**{**ck["config"], "iterations": args.iterations, "lr": args.lr, "checkpoint_every": 10 ** 9})
+    trainer = fit.Trainer(db, cfg, Path(args.out), log=_log)
+    trainer.resume(ck_path)
+    qat = quantise.QAT(trainer, percentile=args.calibration, x_dtype=args.x_dtype, z_dtype=args.z_dtype)
+    trainer.optimizer = torch.optim.AdamW(trainer.decompressor.parameters(), lr=args.lr, amsgrad=True,
+                                          weight_decay=cfg.weight_decay)
+    trainer.scheduler = torch.optim.lr_scheduler.ExponentialLR(trainer.optimizer, gamma=cfg.lr_decay)
+    trainer.iteration, trainer.elapsed = 0, 0.0
+    _log(f"finetune: quantisation-aware, activation scales {['%.4g' % s for s in qat.scales]}, "
+         f"x {args.x_dtype}, z {args.z_dtype}")
+    result = trainer.run()
+    np.save(Path(args.out) / "latent.npy", qat.z)
+    fit.write_summary(args.out, {**result, "qat": trainer.qat_state, "from": str(ck_path)})
+    _log(f"finetune: {result['iterations']} iterations in {result['seconds'] / 60:.1f} min -> {args.out}/checkpoint.pt")
+    return 0
+
+
 # -- export -----------------------------------------------------------------------------------
 
 def cmd_export(args) -> int:
@@ -96,6 +121,9 @@ def cmd_export(args) -> int:
     meta = {"seed": ck["config"]["seed"], "iterations": ck["iteration"], "database": Path(args.database).name,
             "fps": db.fps, "units": db.info.get("units", ""), "mirrored": db.info.get("mirrored", "")}
     x_t, z_t = None, None
+    if ck.get("qat"):
+        args.qat_scales = ck["qat"]["scales"]
+        args.int8 = True  # a quantisation-aware fit only makes sense quantised
     if args.x_dtype != "f32" or args.z_dtype != "f32" or args.int8:
         from . import quantise
         networks, x_t, z_t, notes = quantise.export_options(networks, db, z, args)
@@ -208,13 +236,28 @@ def add_verbs(sub) -> None:
     f.add_argument("--no-plot", action="store_true", help="do not write loss.png")
     f.set_defaults(func=cmd_fit)
 
+    q = sub.add_parser("finetune", help="quantisation-aware fine-tuning of a fit (int8)",
+                       description="Fine-tune a fit's Decompressor with fake int8 quantisation (QAT); "
+                                   "export it with --int8.")
+    q.add_argument("database", help=".npz from 'database'")
+    q.add_argument("fit", help="the float fit's output folder (or its checkpoint.pt)")
+    q.add_argument("--out", required=True, help="output folder")
+    q.add_argument("--iterations", type=int, default=10000)
+    q.add_argument("--lr", type=float, default=1e-4)
+    q.add_argument("--calibration", type=float, default=99.99, help="activation scale: this percentile of |input|")
+    q.add_argument("--x-dtype", default="f32", choices=["f32", "f16", "i8"], help="train against x stored so")
+    q.add_argument("--z-dtype", default="f32", choices=["f32", "f16", "i8", "i4"], help="train against z stored so")
+    q.set_defaults(func=cmd_finetune)
+
     e = sub.add_parser("export", help="write model.lmm and raw.lmm",
                        description="Write model.lmm (networks + x, z) and raw.lmm (x, y) from a fit.")
     e.add_argument("database", help=".npz from 'database'")
     e.add_argument("fit", help="the fit's output folder (or its checkpoint.pt)")
     e.add_argument("--out", required=True, help="output folder")
     e.add_argument("--with-compressor", action="store_true", help="also store the Compressor")
-    e.add_argument("--int8", action="store_true", help="int8 weights (post-training quantisation)")
+    e.add_argument("--int8", action="store_true", help="int8 weights (post-training quantisation, or the scales "
+                                                     "of a 'finetune' fit)")
+    e.add_argument("--calibration", type=float, default=99.99, help="PTQ activation scale: this percentile of |input|")
     e.add_argument("--x-dtype", default="f32", choices=["f32", "f16", "i8"], help="storage of x in the database")
     e.add_argument("--z-dtype", default="f32", choices=["f32", "f16", "i8", "i4"], help="storage of z in the database")
     e.set_defaults(func=cmd_export)

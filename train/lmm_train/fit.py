@@ -125,6 +125,8 @@ class Trainer:
         self.elapsed = 0.0
         t = lambda k: torch.as_tensor(self.norm[k])
         self.t_norm = {k: t(k) for k in self.norm}
+        self.decompress_fn = None  # QAT replaces the decompressor's forward (quantise.QAT)
+        self.latent_fn = None      # and may fake-quantise z as the database will store it
         self.weights = dict(WEIGHTS)
         if not cfg.fk_loss:
             for k in FK_TERMS:
@@ -136,7 +138,8 @@ class Trainer:
                 "compressor": self.compressor.state_dict(), "decompressor": self.decompressor.state_dict(),
                 "optimizer": self.optimizer.state_dict(), "scheduler": self.scheduler.state_dict(),
                 "rng": self.rng.bit_generator.state, "torch_rng": self.torch.get_rng_state(),
-                "norm": self.norm, "names": self.db.names, "parents": np.asarray(self.db.parents).tolist()}
+                "norm": self.norm, "names": self.db.names, "parents": np.asarray(self.db.parents).tolist(),
+                "qat": getattr(self, "qat_state", None)}
 
     def save_checkpoint(self, path: Path | None = None) -> Path:
         path = path or self.out / "checkpoint.pt"
@@ -174,7 +177,9 @@ class Trainer:
         flat = torch.as_tensor(idx.reshape(-1))
         Yg, Qg, Xg = self.Y[flat], self.Q[flat], self.X[flat]
         Z = self.compressor(torch.cat([(Yg - n["y_mean"]) / n["y_std"], (Qg - n["q_mean"]) / n["q_std"]], dim=-1))
-        Yt = self.decompressor(torch.cat([(Xg - n["x_mean"]) / n["x_std"], Z], dim=-1)) * n["y_std"] + n["y_mean"]
+        Zd = self.latent_fn(Z) if self.latent_fn else Z
+        decompress = self.decompress_fn or self.decompressor
+        Yt = decompress(torch.cat([(Xg - n["x_mean"]) / n["x_std"], Zd], dim=-1)) * n["y_std"] + n["y_mean"]
         pg, pt = self.fk.split(Yg), self.fk.split(Yt)
         dt = self.db.fps
         L = {}

@@ -127,3 +127,69 @@ def export_options(networks: list, db, z: np.ndarray, args) -> tuple:
         networks = [quantise_network(dec, calib, percentile=getattr(args, "calibration", 99.99), scales=qat)] + networks[1:]
         notes["weights"] = "int8 per-channel; " + networks[0].layers[0].input_quant.calibration
     return networks, x_t, z_t, notes
+
+
+# -- quantisation-aware fine-tuning ----------------------------------------------------------
+
+class QAT:
+    """Fine-tunes a float Decompressor with fake quantisation of its weights (per output channel,
+    symmetric, as exported) and of each layer's input (fixed scales, calibrated on the database
+    as export does), and optionally of the stored x and z. The Compressor is frozen, so the
+    latents of the database do not move under the quantisation fitted to them."""
+
+    def __init__(self, trainer, percentile: float = 99.99, x_dtype: str = "f32", z_dtype: str = "f32"):
+        import torch
+        from . import export
+        self.torch = torch
+        self.trainer = trainer
+        for p in trainer.compressor.parameters():
+            p.requires_grad_(False)
+        z = trainer.encode_all()
+        self.z = z
+        ck = trainer.state()
+        net = export.networks_from_checkpoint(ck, z.shape[1])["decompressor"]
+        db = trainer.db
+        x_t, z_t = store(db.x, x_dtype), store(z, z_dtype)
+        rng = np.random.default_rng(0)
+        rows = rng.choice(db.frames, size=min(db.frames, 50000), replace=False)
+        calib = np.concatenate([x_t.dequantised()[rows], z_t.dequantised()[rows]], axis=1)
+        acts = float_layer_inputs(net, calib)
+        self.scales = []
+        for i, a in enumerate(acts):
+            signed = i == 0 or net.layers[i - 1].activation != "relu"
+            self.scales.append(calibrate_scale(a, percentile, signed))
+        self.signed = [i == 0 or net.layers[i - 1].activation != "relu" for i in range(len(acts))]
+        self.x_dtype, self.z_dtype = x_dtype, z_dtype
+        self.x_quant = self._column_quant(x_t) if x_dtype in ("i8", "i4") else None
+        self.z_quant = self._column_quant(z_t) if z_dtype in ("i8", "i4") else None
+        trainer.decompress_fn = self.forward
+        if self.z_quant is not None:
+            trainer.latent_fn = self.quantise_latent
+        if self.x_quant is not None:
+            xq = torch.as_tensor(x_t.dequantised())
+            trainer.X = xq  # the network sees the stored features
+        trainer.qat_state = {"scales": self.scales, "percentile": percentile, "x_dtype": x_dtype, "z_dtype": z_dtype}
+
+    def _column_quant(self, t: lmmfile.Tensor):
+        levels = 127 if t.dtype == "i8" else 7
+        return (self.torch.as_tensor(t.scales), self.torch.as_tensor(t.offsets), levels)
+
+    def quantise_latent(self, z):
+        scale, offset, levels = self.z_quant
+        q = self.torch.clamp(self.torch.round((z - offset) / scale), -levels, levels)
+        return z + ((offset + q * scale) - z).detach()  # straight-through
+
+    def forward(self, v):
+        torch = self.torch
+        dec = self.trainer.decompressor
+        n = len(dec.layers)
+        for i, layer in enumerate(dec.layers):
+            qmin = -QMAX if self.signed[i] else 0
+            v = torch.fake_quantize_per_tensor_affine(v, float(self.scales[i]), 0, qmin, QMAX)
+            w = layer.weight
+            ws = (w.detach().abs().amax(dim=1) / QMAX).clamp_min(1e-12)
+            wq = torch.fake_quantize_per_channel_affine(w, ws, torch.zeros(w.shape[0], dtype=torch.int32), 0, -QMAX, QMAX)
+            v = torch.nn.functional.linear(v, wq, layer.bias)
+            if i + 1 < n:
+                v = torch.relu(v)
+        return v
