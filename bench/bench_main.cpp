@@ -82,7 +82,9 @@ double dense_macs(const PlainNetwork& p) {
   return macs;
 }
 
+#if defined(__x86_64__)
 bool cpu_has(KernelPath p) { return kernel_path_available(p); }
+#endif
 
 void fail(benchmark::State& state, const Status& s) { state.SkipWithError(s.message().c_str()); }
 
@@ -246,6 +248,7 @@ void limit_case(benchmark::State& state, Fn fn, std::int64_t macs_per_round, con
                                             benchmark::Counter::kIsRate);
 }
 
+#if defined(__x86_64__)
 void bandwidth_case(benchmark::State& state, std::size_t bytes) {
   const std::size_t floats = bytes / sizeof(float);
   const std::int64_t passes = std::max<std::int64_t>(1, std::int64_t((64u << 20) / bytes));
@@ -257,6 +260,7 @@ void bandwidth_case(benchmark::State& state, std::size_t bytes) {
                          benchmark::Counter::kIsRate);
   state.counters["buffer_bytes"] = double(bytes);
 }
+#endif
 
 void register_all(bool quick) {
   Suite& s = *g;

@@ -77,7 +77,7 @@ bool run_child(const char* self, const std::string& mode, const std::string& pat
 
 int main(int argc, char** argv) {
   std::string model_path, raw_path;
-  bool json = false;
+  bool json = false, bytes_only = false;
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if (a == "--child" && i + 2 < argc) return child(argv[i + 1], argv[i + 2]);
@@ -87,8 +87,10 @@ int main(int argc, char** argv) {
       raw_path = argv[++i];
     } else if (a == "--json") {
       json = true;
+    } else if (a == "--bytes-only") {
+      bytes_only = true;  // no child processes (under qemu-user, which cannot re-execute itself)
     } else if (a == "--help" || a == "-h") {
-      std::printf("usage: lmm_memory --model model.lmm --raw raw.lmm [--json]\n\n"
+      std::printf("usage: lmm_memory --model model.lmm --raw raw.lmm [--json] [--bytes-only]\n\n"
                   "Bytes of the raw pose database and of the model + compressed database, the compression\n"
                   "ratio, and the peak resident memory of a process serving each (minus an empty one's).\n");
       return 0;
@@ -119,6 +121,11 @@ int main(int argc, char** argv) {
   const double db_bytes = double(md.x.bytes + md.z.bytes);
   const double model_bytes = double(net->parameter_bytes);
   long empty = 0, raw_peak = 0, model_peak = 0;
+  if (bytes_only) {
+    std::printf("frames %.0f: raw %.0f bytes, model %.0f + compressed database %.0f bytes, ratio %.3f\n", frames, raw_bytes,
+                model_bytes, db_bytes, raw_bytes / (model_bytes + db_bytes));
+    return 0;
+  }
   if (!run_child(argv[0], "empty", "-", &empty) || !run_child(argv[0], "raw", raw_path, &raw_peak) ||
       !run_child(argv[0], "model", model_path, &model_peak)) {
     std::fprintf(stderr, "lmm_memory: a measuring child process failed\n");

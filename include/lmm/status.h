@@ -49,13 +49,13 @@ class Status {
 template <class T>
 class Result {
  public:
-  Result(T value) : has_value_(true) { new (&storage_) T(std::move(value)); }
+  Result(T value) : has_value_(true) { new (&storage_.value) T(std::move(value)); }
   Result(Status status) : status_(std::move(status)) {
     if (status_.ok()) status_ = Status(ErrorCode::InvalidArgument, "Result built from an ok Status");
   }
   Result(Result&& other) noexcept(std::is_nothrow_move_constructible<T>::value)
       : status_(std::move(other.status_)), has_value_(other.has_value_) {
-    if (has_value_) new (&storage_) T(std::move(*other.ptr()));
+    if (has_value_) new (&storage_.value) T(std::move(*other.ptr()));
   }
   Result(const Result&) = delete;
   Result& operator=(const Result&) = delete;
@@ -78,12 +78,18 @@ class Result {
   const T& operator*() const& noexcept { return *ptr(); }
 
  private:
-  T* ptr() noexcept { return reinterpret_cast<T*>(&storage_); }
-  const T* ptr() const noexcept { return reinterpret_cast<const T*>(&storage_); }
+  T* ptr() noexcept { return &storage_.value; }
+  const T* ptr() const noexcept { return &storage_.value; }
 
+  // A union member: constructed and destroyed by hand, only when has_value_.
+  union Storage {
+    Storage() noexcept {}
+    ~Storage() {}
+    T value;
+  };
   Status status_;
   bool has_value_ = false;
-  alignas(T) unsigned char storage_[sizeof(T)];
+  Storage storage_;
 };
 
 }  // namespace lmm

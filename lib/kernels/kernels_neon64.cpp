@@ -33,7 +33,8 @@ struct OpsNeon64 {
   static void store_q(V v, std::uint8_t* dst, bool) noexcept {
     const int16x4_t h = vqmovn_s32(v);
     const int8x8_t b = vqmovn_s16(vcombine_s16(h, h));
-    vst1_lane_s32(reinterpret_cast<std::int32_t*>(dst), vreinterpret_s32_s8(b), 0);
+    const std::int32_t word = vget_lane_s32(vreinterpret_s32_s8(b), 0);
+    std::memcpy(dst, &word, 4);
   }
 };
 

@@ -46,9 +46,10 @@ TEST(Decompress, NoAllocationInTheHotCalls) {
     ASSERT_TRUE(decode_pose(*m, Span<const float>(y.data(), m->pose_size()), pose).ok());
   }
   EXPECT_EQ(lmm_test_allocations(), before) << "the decompression calls allocated";
-  // And the counter does count: a vector allocates.
-  std::vector<int> v(10);
+  // And the counter does count. (A direct call: compilers may elide new-expressions.)
+  void* p = ::operator new(16);
   EXPECT_GT(lmm_test_allocations(), before);
+  ::operator delete(p);
 }
 
 TEST(Decompress, ThreadsSharingOneModelAgreeWithOneThread) {
