@@ -61,3 +61,15 @@ if(LMM_SIMD STREQUAL "AUTO")
   endif()
 endif()
 message(STATUS "lmm kernels: ${LMM_COMPILED_KERNELS}")
+
+# Installation: headers, the static library and a CMake package (find_package(lmm) ->
+# lmm::lmm). xsimd and FlatBuffers are build-time only: nothing of them is needed to link.
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+install(TARGETS lmm EXPORT lmmTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/include/lmm DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT lmmTargets NAMESPACE lmm:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/lmm)
+file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/lmmConfig.cmake "include(\${CMAKE_CURRENT_LIST_DIR}/lmmTargets.cmake)\n")
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/lmmConfigVersion.cmake COMPATIBILITY SameMajorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/lmmConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/lmmConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/lmm)

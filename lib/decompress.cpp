@@ -13,6 +13,22 @@
 
 namespace lmm {
 
+namespace detail {
+// The library's view of a workspace's buffers.
+struct WorkspaceAccess {
+  explicit WorkspaceAccess(Workspace& w) noexcept : ws(w) {}
+  std::size_t max_batch() const noexcept { return ws.max_batch_; }
+  std::size_t input_stride() const noexcept { return ws.input_stride_; }
+  std::size_t width() const noexcept { return ws.width_; }
+  float* input() const noexcept { return ws.input_; }
+  float* ping() const noexcept { return ws.ping_; }
+  float* pong() const noexcept { return ws.pong_; }
+  std::uint32_t* indices() const noexcept { return ws.indices_; }
+  std::uint8_t* quantised() const noexcept { return ws.quantised_; }
+  Workspace& ws;
+};
+}  // namespace detail
+
 void Workspace::Free::operator()(void* p) const noexcept { std::free(p); }
 
 Workspace::Workspace(const Model& model, std::size_t max_batch) noexcept {
@@ -60,7 +76,8 @@ Status check_size(Span<const float> v, std::size_t expected, const char* what) {
                                              std::to_string(expected));
 }
 
-Status check_workspace(const Workspace& ws, const detail::PackedNetwork& net) {
+Status check_workspace(Workspace& workspace, const detail::PackedNetwork& net) {
+  const detail::WorkspaceAccess ws(workspace);
   if (ws.max_batch() == 0 || ws.width() < net.max_width_padded || ws.input_stride() < detail::pad_to_panel(net.inputs))
     return bad(ErrorCode::WorkspaceTooSmall, "the workspace is empty or was built for a smaller model");
   return Status::success();
@@ -105,7 +122,8 @@ void read_row(const detail::TensorView& t, std::uint32_t frame, float* dst) noex
 
 // Runs `net` on `rows` staged inputs (ws.input(), row stride ws.input_stride()); returns the
 // buffer holding the outputs (row stride ws.width()).
-const float* run_network(const Model::Impl& m, const detail::PackedNetwork& net, std::size_t rows, Workspace& ws) noexcept {
+const float* run_network(const Model::Impl& m, const detail::PackedNetwork& net, std::size_t rows,
+                         const detail::WorkspaceAccess& ws) noexcept {
   if (net.int8()) {
     // The format's int8 arithmetic starts from the normalised input, in float32: (v - mean) / std.
     for (std::size_t r = 0; r < rows; ++r) {
@@ -176,7 +194,8 @@ Status decompress(const Model& model, Span<const float> x, Span<const float> z, 
 }
 
 Status decompress_batch(const Model& model, std::size_t rows, Span<const float> x, Span<const float> z,
-                        Workspace& ws, Span<float> y) {
+                        Workspace& workspace, Span<float> y) {
+  const detail::WorkspaceAccess ws(workspace);
   const Model::Impl& m = model.impl();
   auto net = float_network(model, NetworkRole::Decompressor);
   if (!net) return net.status();
@@ -187,7 +206,7 @@ Status decompress_batch(const Model& model, std::size_t rows, Span<const float> 
   if (!(st = check_size(Span<const float>(y.data(), y.size()), rows * ys, "y"))) return st;
   if (!(st = check_finite(x, "x"))) return st;
   if (!(st = check_finite(z, "z"))) return st;
-  if (!(st = check_workspace(ws, **net))) return st;
+  if (!(st = check_workspace(workspace, **net))) return st;
   for (std::size_t done = 0; done < rows;) {
     const std::size_t n = std::min(ws.max_batch(), rows - done);
     for (std::size_t r = 0; r < n; ++r) {
@@ -206,7 +225,8 @@ Status decompress_frame(const Model& model, std::uint32_t frame, Workspace& ws, 
   return decompress_frames(model, Span<const std::uint32_t>(&frame, 1), ws, y);
 }
 
-Status decompress_frames(const Model& model, Span<const std::uint32_t> frames, Workspace& ws, Span<float> y) {
+Status decompress_frames(const Model& model, Span<const std::uint32_t> frames, Workspace& workspace, Span<float> y) {
+  const detail::WorkspaceAccess ws(workspace);
   const Model::Impl& m = model.impl();
   auto net = float_network(model, NetworkRole::Decompressor);
   if (!net) return net.status();
@@ -217,7 +237,7 @@ Status decompress_frames(const Model& model, Span<const std::uint32_t> frames, W
   if (!(st = check_size(Span<const float>(y.data(), y.size()), frames.size() * ys, "y"))) return st;
   for (std::uint32_t f : frames)
     if (!(st = check_frame(m, f))) return st;
-  if (!(st = check_workspace(ws, **net))) return st;
+  if (!(st = check_workspace(workspace, **net))) return st;
   for (std::size_t done = 0; done < frames.size();) {
     const std::size_t n = std::min(ws.max_batch(), frames.size() - done);
     for (std::size_t r = 0; r < n; ++r) {
@@ -232,7 +252,8 @@ Status decompress_frames(const Model& model, Span<const std::uint32_t> frames, W
   return Status::success();
 }
 
-Status evaluate_network(const Model& model, NetworkRole role, Span<const float> input, Workspace& ws, Span<float> output) {
+Status evaluate_network(const Model& model, NetworkRole role, Span<const float> input, Workspace& workspace, Span<float> output) {
+  const detail::WorkspaceAccess ws(workspace);
   const Model::Impl& m = model.impl();
   auto net = float_network(model, role);
   if (!net) return net.status();
@@ -240,7 +261,7 @@ Status evaluate_network(const Model& model, NetworkRole role, Span<const float> 
   if (!(st = check_size(input, (*net)->inputs, "input"))) return st;
   if (!(st = check_size(Span<const float>(output.data(), output.size()), (*net)->outputs, "output"))) return st;
   if (!(st = check_finite(input, "input"))) return st;
-  if (!(st = check_workspace(ws, **net))) return st;
+  if (!(st = check_workspace(workspace, **net))) return st;
   std::memcpy(ws.input(), input.data(), input.size() * sizeof(float));
   write_outputs(**net, run_network(m, **net, 1, ws), ws.width(), 1, output.data());
   return Status::success();

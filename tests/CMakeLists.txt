@@ -43,3 +43,13 @@ set_tests_properties(trainer_golden_vectors PROPERTIES
 gtest_discover_tests(lmm_tests
   DISCOVERY_MODE PRE_TEST
   PROPERTIES FIXTURES_REQUIRED golden ENVIRONMENT "LMM_GOLDEN_DIR=${LMM_GOLDEN_DIR}")
+
+# The installed package works from another project (native builds only).
+if(NOT CMAKE_CROSSCOMPILING)
+  set(LMM_CONSUMER_DIR ${CMAKE_BINARY_DIR}/consumer)
+  add_test(NAME install_and_consume
+           COMMAND ${CMAKE_COMMAND} -DBUILD=${CMAKE_BINARY_DIR} -DSOURCE=${CMAKE_CURRENT_SOURCE_DIR}/consumer
+                   -DWORK=${LMM_CONSUMER_DIR} -DMODEL=${LMM_GOLDEN_DIR}/int8_decompressor_59_512_338.lmm
+                   -DCOMPILER=${CMAKE_CXX_COMPILER} -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
+  set_tests_properties(install_and_consume PROPERTIES FIXTURES_REQUIRED golden)
+endif()

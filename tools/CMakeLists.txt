@@ -10,3 +10,4 @@ add_executable(lmm_tool lmm_main.cpp info.cpp compare.cpp decompress_bvh.cpp imp
 set_target_properties(lmm_tool PROPERTIES OUTPUT_NAME lmm)
 target_link_libraries(lmm_tool PRIVATE lmm::lmm lmm_writer)
 lmm_warnings(lmm_tool)
+install(TARGETS lmm_tool RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

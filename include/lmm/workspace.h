@@ -10,6 +10,10 @@
 
 namespace lmm {
 
+namespace detail {
+struct WorkspaceAccess;
+}
+
 class Workspace {
  public:
   Workspace() noexcept = default;
@@ -23,16 +27,8 @@ class Workspace {
   std::size_t max_batch() const noexcept { return max_batch_; }
   std::size_t bytes() const noexcept { return bytes_; }
 
-  // Internal: the library's view of the buffers.
-  std::size_t input_stride() const noexcept { return input_stride_; }
-  std::size_t width() const noexcept { return width_; }
-  float* input() noexcept { return input_; }
-  float* ping() noexcept { return ping_; }
-  float* pong() noexcept { return pong_; }
-  std::uint32_t* indices() noexcept { return indices_; }
-  std::uint8_t* quantised() noexcept { return quantised_; }
-
  private:
+  friend struct detail::WorkspaceAccess;
   struct Free {
     void operator()(void* p) const noexcept;
   };

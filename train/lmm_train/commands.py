@@ -130,6 +130,9 @@ def cmd_export(args) -> int:
         meta.update(notes)
     out = Path(args.out)
     n1 = lmmfile.write(out / "model.lmm", export.model_file(db, networks, z, meta, x_t, z_t))
+    if args.no_raw:
+        _log(f"export: {out / 'model.lmm'} ({n1} bytes)")
+        return 0
     n2 = lmmfile.write(out / "raw.lmm", export.raw_file(db, meta))
     _log(f"export: {out / 'model.lmm'} ({n1} bytes), {out / 'raw.lmm'} ({n2} bytes)")
     return 0
@@ -255,6 +258,7 @@ def add_verbs(sub) -> None:
     e.add_argument("fit", help="the fit's output folder (or its checkpoint.pt)")
     e.add_argument("--out", required=True, help="output folder")
     e.add_argument("--with-compressor", action="store_true", help="also store the Compressor")
+    e.add_argument("--no-raw", action="store_true", help="write model.lmm only (raw.lmm depends on the database alone)")
     e.add_argument("--int8", action="store_true", help="int8 weights (post-training quantisation, or the scales "
                                                      "of a 'finetune' fit)")
     e.add_argument("--calibration", type=float, default=99.99, help="PTQ activation scale: this percentile of |input|")

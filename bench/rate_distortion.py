@@ -1,0 +1,129 @@
+#!/usr/bin/env python3
+"""The rate-distortion table of the int8 work: every combination of weights (float32, int8
+post-training, int8 quantisation-aware) and database storage (float32, float16, int8), with
+bytes, the study's compression ratio, joint error (measured by the C++ runtime, `lmm compare`)
+and time per pose (single and batch 256, `lmm_bench`, all in one benchmark run); and the
+latent study (latent size x z storage) for the compression target.
+
+    rate_distortion.py --db db.npz --raw raw.lmm --float FIT --qat FIT [--latent N=FIT:QATFIT ...]
+                       --lmm build/tools/lmm --bench build/bench/lmm_bench --out bench/results
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+TRAIN = Path(__file__).resolve().parents[1] / "train"
+
+
+def sh(cmd, **kw):
+    print("+", " ".join(map(str, cmd)), file=sys.stderr, flush=True)
+    return subprocess.run([str(c) for c in cmd], check=True, **kw)
+
+
+def export(args, fit, out: Path, int8: bool, x: str, z: str) -> Path:
+    out.mkdir(parents=True, exist_ok=True)
+    if not (out / "model.lmm").exists():
+        cmd = [sys.executable, "-m", "lmm_train", "export", args.db, fit, "--out", out, "--no-raw",
+               "--x-dtype", x, "--z-dtype", z]
+        if int8:
+            cmd.append("--int8")
+        sh(cmd, cwd=TRAIN)
+    return out / "model.lmm"
+
+
+def compare(args, model: Path) -> dict:
+    r = sh([args.lmm, "compare", model, args.raw, "--json"], capture_output=True, text=True)
+    return json.loads(r.stdout)
+
+
+def timings(args, rows: list, out: Path) -> dict:
+    """One benchmark process per model (the suite takes one float and one int8 model at a time),
+    run back to back on a quiet machine."""
+    result = {}
+    float_model = next(r["model"] for r in rows if r["weights"] == "float32")
+    for r in rows:
+        is_int8 = r["weights"] != "float32"
+        path = "avx512vnni" if is_int8 else "avx512"
+        prefix = "lmm_int8" if is_int8 else "lmm"
+        json_path = out / f"rd_{r['name']}.json"
+        cmd = [args.bench, "--model", r["model"] if not is_int8 else float_model, "--raw", args.raw,
+               f"--benchmark_filter=^{prefix}/{path}/(single|batch/256)$", "--benchmark_min_time=0.3",
+               "--benchmark_repetitions=3", "--benchmark_report_aggregates_only=true",
+               f"--benchmark_out={json_path}", "--benchmark_out_format=json"]
+        if is_int8:
+            cmd[cmd.index("--raw"):cmd.index("--raw")] = ["--int8", r["model"]]
+        sh(cmd, stdout=subprocess.DEVNULL)
+        data = json.loads(json_path.read_text())
+        t = {}
+        for b in data["benchmarks"]:
+            if b.get("aggregate_name") != "median":
+                continue
+            name = b["run_name"]
+            t["single" if name.endswith("single") else "batch256"] = b["real_time"] / (b.get("batch", 1) or 1)
+        result[r["name"]] = t
+    return result
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--db", required=True)
+    p.add_argument("--raw", required=True)
+    p.add_argument("--float", required=True, help="float fit folder (latent 32)")
+    p.add_argument("--qat", required=True, help="finetune folder of that fit")
+    p.add_argument("--latent", action="append", default=[], help="N=FLOATFIT:QATFIT for the latent study")
+    p.add_argument("--lmm", required=True)
+    p.add_argument("--bench", required=True)
+    p.add_argument("--work", default="build/rate-distortion")
+    p.add_argument("--out", default=str(Path(__file__).resolve().parent / "results"))
+    p.add_argument("--no-timing", action="store_true")
+    args = p.parse_args()
+    work, out = Path(args.work), Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    rows = []
+    for weights, fit, int8 in (("float32", args.float, False), ("int8 PTQ", args.float, True), ("int8 QAT", args.qat, True)):
+        for db in ("f32", "f16", "i8"):
+            name = f"{weights.replace(' ', '_')}_{db}"
+            model = export(args, fit, work / name, int8, db, db)
+            rows.append({"name": name, "weights": weights, "db": db, "model": str(model), **compare(args, model)})
+    latent_rows = []
+    for spec in args.latent:
+        n, dirs = spec.split("=", 1)
+        _, qat = dirs.split(":", 1)
+        for z in ("i8", "i4"):
+            name = f"latent{n}_int8_x_i8_z_{z}"
+            model = export(args, qat, work / name, True, "i8", z)
+            latent_rows.append({"name": name, "latent": int(n), "z": z, "model": str(model), **compare(args, model)})
+    times = {} if args.no_timing else timings(args, rows, out)
+    labels = {"f32": "float32", "f16": "float16", "i8": "int8", "i4": "int4"}
+    lines = ["# Rate-distortion on the LaFAN1 demo data\n",
+             f"Generated {time.strftime('%Y-%m-%d %H:%M:%S')} by `bench/rate_distortion.py`; errors by `lmm compare` "
+             f"(C++ runtime) over all {rows[0]['frames']:,} frames; times: `lmm_bench` medians, AVX-512 (float) and "
+             "AVX-512 VNNI (int8) paths, one core.\n",
+             "| weights | database x, z | model bytes | bytes per frame | compression ratio | mean error (cm) | p99 error (cm) | single pose (ns) | batch 256 (ns per pose) |",
+             "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
+    for r in rows:
+        t = times.get(r["name"], {})
+        lines.append(f"| {r['weights']} | {labels[r['db']]} | {r['model_bytes']:,} | {r['compressed_bytes'] / r['frames']:.1f} | "
+                     f"{r['compression_ratio']:.2f}x | {r['mean_joint_error_cm']:.3f} | {r['p99_joint_error_cm']:.3f} | "
+                     f"{t.get('single', float('nan')):,.0f} | {t.get('batch256', float('nan')):,.0f} |")
+    if latent_rows:
+        lines += ["", "## Latent size and bits per latent value (int8 QAT weights, int8 x)\n",
+                  "| latent | z storage | bytes per frame | compression ratio | mean error (cm) | p99 error (cm) |",
+                  "|---:|---|---:|---:|---:|---:|"]
+        for r in latent_rows:
+            lines.append(f"| {r['latent']} | {labels[r['z']]} | {r['compressed_bytes'] / r['frames']:.1f} | "
+                         f"{r['compression_ratio']:.2f}x | {r['mean_joint_error_cm']:.3f} | {r['p99_joint_error_cm']:.3f} |")
+    text = "\n".join(lines) + "\n"
+    (out / "rate_distortion.md").write_text(text)
+    (out / "rate_distortion.json").write_text(json.dumps({"rows": rows, "latent": latent_rows, "times": times}, indent=1))
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
