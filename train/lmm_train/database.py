@@ -335,10 +335,6 @@ class ClipData:
     root_rotation: np.ndarray
 
 
-class SkeletonMismatch(UserError):
-    pass
-
-
 def process_file(path, cfg: SkeletonConfig, target_fps: float | None, mirror: bool, trim: bool,
                  reference: dict | None, max_frames: int | None = None) -> tuple:
     """Returns (clips, skeleton dict). `reference` is the first file's skeleton, to compare with."""
@@ -373,7 +369,7 @@ def process_file(path, cfg: SkeletonConfig, target_fps: float | None, mirror: bo
                          if names[j] != reference["names"][j] or parents[j] != reference["parents"][j]), None)
             where = f"joint {diff} is '{names[diff]}', expected '{reference['names'][diff]}'" if diff is not None else \
                 f"{len(names)} joints, expected {len(reference['names'])}"
-            raise SkeletonMismatch(f"{path}: a different skeleton from {reference['path']} ({where}); "
+            raise UserError(f"{path}: a different skeleton from {reference['path']} ({where}); "
                                    f"build one database per skeleton")
     skel["path"] = str(path)
 
@@ -447,24 +443,9 @@ def build(paths: list, cfg: SkeletonConfig, target_fps: float | None = 60.0, mir
                     info={"units": ref["units"], "mirrored": mirror, "trimmed": trim, "files": len(paths)})
 
 
-def y_layout(db: Database):
-    return layouts.pose_layout(db.joints)
-
-
 def decode_y(y: np.ndarray, joints: int) -> dict:
     """Split pose vectors [..., D] into their parts (joints 1..J-1)."""
-    s = joints - 1
-    lead = y.shape[:-1]
-    o = 0
-    out = {}
-    for name, size in (("pos", 3), ("txy", 6), ("vel", 3), ("ang", 3)):
-        out[name] = y[..., o:o + size * s].reshape(lead + (s, size))
-        o += size * s
-    out["txy"] = out["txy"].reshape(lead + (s, 3, 2))
-    out["rvel"] = y[..., o:o + 3]
-    out["rang"] = y[..., o + 3:o + 6]
-    out["contacts"] = y[..., o + 6:o + 8]
-    return out
+    return layouts.split_pose(y, joints)
 
 
 def pose_fk(y: np.ndarray, parents) -> tuple:
@@ -479,7 +460,3 @@ def pose_fk(y: np.ndarray, parents) -> tuple:
     rot[..., 1:, :] = quat.from_xform_xy(d["txy"])
     pos[..., 1:, :] = d["pos"]
     return quat.fk(rot, pos, parents)
-
-
-def log_progress(msg: str) -> None:
-    print(msg, file=sys.stderr, flush=True)

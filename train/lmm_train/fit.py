@@ -203,7 +203,6 @@ class Trainer:
         L["lvel_pos"] = l1(dvel(pg["pos"]), dvel(pt["pos"]))
         L["lvel_rot"] = l1(dvel(pg["txy"]), dvel(pt["txy"]))
         if self.cfg.fk_loss:
-            gg = {"pos": Qg[:, :0]}  # placeholders replaced below
             s = self.db.joints - 1
             gg = {"pos": Qg[:, :3 * s].reshape(-1, s, 3), "txy": Qg[:, 3 * s:9 * s].reshape(-1, s, 3, 2),
                   "vel": Qg[:, 9 * s:12 * s].reshape(-1, s, 3), "ang": Qg[:, 12 * s:15 * s].reshape(-1, s, 3)}

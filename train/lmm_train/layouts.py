@@ -45,3 +45,20 @@ def pose_layout(joints: int, rotation: str = "xform_xy") -> Layout:
         ("root_angular_velocity", 3),
         ("contacts", 2),
     ])
+
+
+def split_pose(y, joints: int) -> dict:
+    """The parts of pose vectors y [..., D] (numpy arrays or torch tensors alike): per joint
+    1..J-1 "pos" [.., J-1, 3], "txy" [.., J-1, 3, 2], "vel", "ang", and "rvel", "rang", "contacts"."""
+    s = joints - 1
+    lead = tuple(y.shape[:-1])
+    o = 0
+    out = {}
+    for name, size in (("pos", 3), ("txy", 6), ("vel", 3), ("ang", 3)):
+        out[name] = y[..., o:o + size * s].reshape(lead + (s, size))
+        o += size * s
+    out["txy"] = out["txy"].reshape(lead + (s, 3, 2))
+    out["rvel"] = y[..., o:o + 3]
+    out["rang"] = y[..., o + 3:o + 6]
+    out["contacts"] = y[..., o + 6:o + 8]
+    return out

@@ -7,6 +7,8 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from . import layouts
+
 
 def xform_from_xy(txy: torch.Tensor) -> torch.Tensor:
     """[..., 3, 2] first two columns -> [..., 3, 3] rotation matrix (Gram-Schmidt, as
@@ -35,18 +37,7 @@ class PoseFK:
         self.joints = J
 
     def split(self, y: torch.Tensor) -> dict:
-        s = self.joints - 1
-        lead = y.shape[:-1]
-        o = 0
-        out = {}
-        for name, size in (("pos", 3), ("txy", 6), ("vel", 3), ("ang", 3)):
-            out[name] = y[..., o:o + size * s].reshape(lead + (s, size))
-            o += size * s
-        out["txy"] = out["txy"].reshape(lead + (s, 3, 2))
-        out["rvel"] = y[..., o:o + 3]
-        out["rang"] = y[..., o + 3:o + 6]
-        out["contacts"] = y[..., o + 6:o + 8]
-        return out
+        return layouts.split_pose(y, self.joints)
 
     def __call__(self, y: torch.Tensor) -> dict:
         """Character space (the simulation bone at the origin, moving with rvel/rang): per joint
