@@ -5,7 +5,6 @@ velocities, trajectory features 20/40/60 frames ahead at 60 Hz), generalised to 
 from __future__ import annotations
 
 import math
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
