@@ -50,6 +50,7 @@ if(NOT CMAKE_CROSSCOMPILING)
   add_test(NAME install_and_consume
            COMMAND ${CMAKE_COMMAND} -DBUILD=${CMAKE_BINARY_DIR} -DSOURCE=${CMAKE_CURRENT_SOURCE_DIR}/consumer
                    -DWORK=${LMM_CONSUMER_DIR} -DMODEL=${LMM_GOLDEN_DIR}/int8_decompressor_59_512_338.lmm
-                   -DCOMPILER=${CMAKE_CXX_COMPILER} -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
+                   -DCOMPILER=${CMAKE_CXX_COMPILER} -DSANITIZE=${LMM_SANITIZE}
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
   set_tests_properties(install_and_consume PROPERTIES FIXTURES_REQUIRED golden)
 endif()

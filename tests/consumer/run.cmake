@@ -4,8 +4,12 @@ execute_process(COMMAND ${CMAKE_COMMAND} --install ${BUILD} --prefix ${WORK}/pre
 if(r)
   message(FATAL_ERROR "install failed")
 endif()
+set(flags "")
+if(SANITIZE)  # a sanitized lmm needs a sanitized program around it
+  set(flags -DCMAKE_CXX_FLAGS=-fsanitize=${SANITIZE} -DCMAKE_EXE_LINKER_FLAGS=-fsanitize=${SANITIZE})
+endif()
 execute_process(COMMAND ${CMAKE_COMMAND} -S ${SOURCE} -B ${WORK}/build -DCMAKE_PREFIX_PATH=${WORK}/prefix
-                        -DCMAKE_CXX_COMPILER=${COMPILER} RESULT_VARIABLE r OUTPUT_QUIET)
+                        -DCMAKE_CXX_COMPILER=${COMPILER} ${flags} RESULT_VARIABLE r OUTPUT_QUIET)
 if(r)
   message(FATAL_ERROR "configuring the consumer failed")
 endif()
