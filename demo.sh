@@ -62,12 +62,15 @@ ok = worst < 0.01 and py["frames"] == cpp["frames"] and py["compressed_bytes"] =
 print(f"trainer and runtime {'agree' if ok else 'DISAGREE'}: largest difference {worst:.6f} cm (limit 0.01)")
 sys.exit(0 if ok else 1)
 PYEOF
+step "int8: post-training quantisation of the same decompressor (runtime and trainer agree bit for bit)"
+"$PY" -m lmm_train quantise "$OUT/model.lmm" "$OUT/model_int8.lmm"
+"$LMM_BIN" compare "$OUT/model_int8.lmm" "$OUT/raw.lmm" --json | tee "$OUT/compare_int8.json"
 step "6/6 a reconstructed clip as BVH"
 "$LMM_BIN" decompress "$OUT/model.lmm" --clip 0 --out "$OUT/clip0_reconstructed.bvh"
 "$PY" -m lmm_train bvh "$OUT/model.lmm" --clip 0 --raw "$OUT/raw.lmm" --out "$OUT/clip0_original.bvh"
 if [ "$BENCH" = 1 ] && [ -x "$ROOT_DIR/run" ]; then
   step "benchmarks (quick)"
-  "$ROOT_DIR/run" bench --quick --model "$OUT/model.lmm" --raw "$OUT/raw.lmm"
+  "$ROOT_DIR/run" bench --quick --model "$OUT/model.lmm" --raw "$OUT/raw.lmm" --int8 "$OUT/model_int8.lmm"
 fi
 echo >&2
 echo "demo finished in $(( $(date +%s) - T0 )) s; outputs in $OUT (figure.png, fit/loss.png, *.bvh, evaluate.json)" >&2

@@ -336,6 +336,7 @@ void register_all(bool quick) {
     benchmark::RegisterBenchmark("limit/int8/vnni512", limit_case<std::int32_t (*)(std::int64_t)>, &dot_peak_vnni512, kLimitMacsVnni512, "macs_per_second");
     benchmark::RegisterBenchmark("limit/int8/vnni256", limit_case<std::int32_t (*)(std::int64_t)>, &dot_peak_vnni256, kLimitMacsVnni256, "macs_per_second");
   }
+  if (cpu_has(KernelPath::AVX512)) benchmark::RegisterBenchmark("limit/int8/avx512bw_maddubs", limit_case<std::int32_t (*)(std::int64_t)>, &dot_peak_avx512bw_maddubs, kLimitMacsMaddubs512, "macs_per_second");
   if (cpu_has(KernelPath::AVX2)) benchmark::RegisterBenchmark("limit/int8/avx2_maddubs", limit_case<std::int32_t (*)(std::int64_t)>, &dot_peak_avx2_maddubs, kLimitMacsMaddubs, "macs_per_second");
   if (cpu_has(KernelPath::AVX512)) {
     const std::size_t weight_bytes_f32 = static_cast<std::size_t>(macs_dense) * 4;

@@ -15,6 +15,7 @@ float fma_peak_sse(std::int64_t iterations);
 std::int32_t dot_peak_vnni512(std::int64_t iterations);
 std::int32_t dot_peak_vnni256(std::int64_t iterations);
 std::int32_t dot_peak_avx2_maddubs(std::int64_t iterations);
+std::int32_t dot_peak_avx512bw_maddubs(std::int64_t iterations);
 float read_bandwidth(const float* data, std::size_t floats, std::int64_t passes);
 
 // Per round: 12 accumulators x lanes.
@@ -25,5 +26,6 @@ constexpr std::int64_t kLimitMacsSse = kFmaAccumulators * 4;
 constexpr std::int64_t kLimitMacsVnni512 = kFmaAccumulators * 64;
 constexpr std::int64_t kLimitMacsVnni256 = kFmaAccumulators * 32;
 constexpr std::int64_t kLimitMacsMaddubs = kFmaAccumulators * 32;
+constexpr std::int64_t kLimitMacsMaddubs512 = kFmaAccumulators * 64;
 
 }  // namespace lmm::bench

@@ -114,6 +114,23 @@ __attribute__((target("avx2"))) std::int32_t dot_peak_avx2_maddubs(std::int64_t 
   return _mm256_extract_epi32(s, 0) + _mm256_extract_epi32(s, 7);
 }
 
+__attribute__((target("avx512f,avx512bw"))) std::int32_t dot_peak_avx512bw_maddubs(std::int64_t iterations) {
+  __m512i a = _mm512_set1_epi8(3), b = _mm512_set1_epi8(-2), ones = _mm512_set1_epi16(1);
+#define DECL(i) __m512i c##i = _mm512_set1_epi32(i);
+  LMM_ACC12(DECL)
+#undef DECL
+  for (std::int64_t k = 0; k < iterations; ++k) {
+#define STEP(i) c##i = _mm512_add_epi32(c##i, _mm512_madd_epi16(_mm512_maddubs_epi16(a, b), ones));
+    LMM_ACC12(STEP)
+#undef STEP
+    __asm__ volatile("" : "+v"(a));
+  }
+  __m512i s = _mm512_add_epi32(_mm512_add_epi32(_mm512_add_epi32(c0, c1), _mm512_add_epi32(c2, c3)),
+                               _mm512_add_epi32(_mm512_add_epi32(c4, c5), _mm512_add_epi32(c6, c7)));
+  s = _mm512_add_epi32(s, _mm512_add_epi32(_mm512_add_epi32(c8, c9), _mm512_add_epi32(c10, c11)));
+  return _mm512_reduce_add_epi32(s);
+}
+
 __attribute__((target("avx512f"))) float read_bandwidth(const float* data, std::size_t floats, std::int64_t passes) {
   __m512 s0 = _mm512_setzero_ps(), s1 = s0, s2 = s0, s3 = s0, s4 = s0, s5 = s0, s6 = s0, s7 = s0;
   for (std::int64_t p = 0; p < passes; ++p) {

@@ -18,6 +18,9 @@ from pathlib import Path
 
 FMA_LIMIT_OF_PATH = {"scalar": "sse", "sse2": "sse", "sse4.1": "sse", "avx2": "avx2", "avx512": "avx512",
                      "neon": None}
+# The int8 instruction each int8 path is built on (scalar and SSE: no probe).
+DOT_LIMIT_OF_PATH = {"avx512vnni": "vnni512", "avxvnni": "vnni256", "avx512": "avx512bw_maddubs",
+                     "avx2": "avx2_maddubs"}
 
 
 def run_bench(args, out: Path) -> dict:
@@ -26,6 +29,8 @@ def run_bench(args, out: Path) -> dict:
            "--benchmark_out_format=json", "--benchmark_counters_tabular=false"]
     if args.holden:
         cmd += ["--holden", args.holden]
+    if args.int8:
+        cmd += ["--int8", args.int8]
     if args.quick:
         cmd += ["--quick", "--benchmark_min_time=0.05"]
     else:
@@ -76,23 +81,24 @@ def report(bench: dict, mem: dict, args, out: Path) -> str:
     bw = {int(k.split("/")[-1]): v["counters"]["bytes_per_second"] for k, v in c.items() if k.startswith("limit/read_bandwidth/")}
     raw_ns = c.get("raw_lookup/random", {}).get("ns_per_pose")
     peer_ns = c.get("peer/holden_loop/single", {}).get("ns_per_pose")
-    l2_bw = None
-    if bw:
-        weights = max((v["macs"] or 0) for v in c.values() if v["macs"]) * 4
-        l2_bw = bw[min(bw, key=lambda b: abs(b - weights))]
 
     def limit_ns(name, v):
         """(arithmetic limit, weight-stream limit) in ns per pose."""
         if not v["macs"]:
             return None, None
         parts = name.split("/")
-        isa = "avx512"
-        if parts[0] in ("lmm", "holden_net") and "lmm" in parts:
-            path = parts[parts.index("lmm") + 1]
-            isa = FMA_LIMIT_OF_PATH.get(path, None)
-        peak = fma.get(isa) if isa else None
+        if parts[0] == "lmm_int8":
+            peak = dot.get(DOT_LIMIT_OF_PATH.get(parts[1], ""))
+            bytes_per_weight = 1
+        else:
+            isa = "avx512"  # peers are built -march=native
+            if parts[0] in ("lmm", "holden_net") and "lmm" in parts:
+                isa = FMA_LIMIT_OF_PATH.get(parts[parts.index("lmm") + 1], None)
+            peak = fma.get(isa) if isa else None
+            bytes_per_weight = 4
         arith = v["macs"] / peak * 1e9 if peak else None
-        stream = v["macs"] * 4 / l2_bw * 1e9 if l2_bw and v["batch"] == 1 else None
+        bw_case = bw.get(min(bw, key=lambda b: abs(b - v["macs"] * bytes_per_weight))) if bw else None
+        stream = v["macs"] * bytes_per_weight / bw_case * 1e9 if bw_case and v["batch"] == 1 else None
         return arith, stream
 
     lines = []
@@ -108,8 +114,8 @@ def report(bench: dict, mem: dict, args, out: Path) -> str:
     lines.append("## Latency (one core)\n")
     lines.append("ratio to raw lookup = this case / raw_lookup/random (what decompressing costs over reading y); "
                  "speed-up over the scalar peer = peer/holden_loop/single / this case; % of FMA limit = "
-                 "(multiply-adds actually done / measured FMA peak of the path) / time; % of weight-stream limit = "
-                 "(weight bytes read / measured L2 read bandwidth) / time.\n")
+                 "(multiply-adds actually done / measured FMA or int8 dot-product peak of the path's instructions) / time; "
+                 "% of weight-stream limit = (weight bytes read / measured read bandwidth for a buffer of that size) / time.\n")
     lines.append("| case | ns per pose | poses/s | ratio to raw lookup | speed-up over scalar peer | % of FMA limit | % of weight-stream limit |")
     lines.append("|---|---:|---:|---:|---:|---:|---:|")
     for name, v in c.items():
@@ -155,7 +161,7 @@ def plot(bench: dict, out: Path) -> None:
     c = cases(bench)
     series = {}
     for name, v in c.items():
-        m = re.match(r"^(lmm/[^/]+|peer/eigen)/(batch/(\d+)|single)$", name)
+        m = re.match(r"^(lmm/[^/]+|lmm_int8/[^/]+|peer/eigen)/(batch/(\d+)|single)$", name)
         if not m:
             continue
         n = int(m.group(3)) if m.group(3) else 1
@@ -187,6 +193,7 @@ def main() -> int:
     p.add_argument("--model", required=True)
     p.add_argument("--raw", required=True)
     p.add_argument("--holden")
+    p.add_argument("--int8", help="the same network quantised (int8 cases)")
     p.add_argument("--quick", action="store_true")
     p.add_argument("--filter")
     p.add_argument("--out", default=str(Path(__file__).resolve().parent / "results"))

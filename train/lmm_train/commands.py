@@ -138,6 +138,26 @@ def cmd_export(args) -> int:
     return 0
 
 
+def cmd_quantise(args) -> int:
+    from . import lmmfile, quantise
+    m = lmmfile.read(args.model)
+    net = m.network("decompressor")
+    if net is None or any(l.weight.dtype != "f32" for l in net.layers):
+        raise UserError(f"{args.model}: needs a float32 decompressor")
+    db = m.database
+    if db is None or db.x is None or db.z is None:
+        raise UserError(f"{args.model}: has no database x, z to calibrate on")
+    rng = np.random.default_rng(0)
+    rows = rng.choice(db.frames, size=min(db.frames, 50000), replace=False)
+    calib = np.concatenate([db.x.dequantised()[rows], db.z.dequantised()[rows]], axis=1)
+    m.networks = [quantise.quantise_network(net, calib, percentile=args.calibration)] + \
+        [n for n in m.networks if n.role != "decompressor"]
+    m.metadata["weights"] = "int8 per-channel; " + m.networks[0].layers[0].input_quant.calibration
+    n = lmmfile.write(args.out, m)
+    _log(f"quantise: {args.out} ({n} bytes)")
+    return 0
+
+
 # -- evaluate ---------------------------------------------------------------------------------
 
 def cmd_evaluate(args) -> int:
@@ -265,6 +285,13 @@ def add_verbs(sub) -> None:
     e.add_argument("--x-dtype", default="f32", choices=["f32", "f16", "i8"], help="storage of x in the database")
     e.add_argument("--z-dtype", default="f32", choices=["f32", "f16", "i8", "i4"], help="storage of z in the database")
     e.set_defaults(func=cmd_export)
+
+    k = sub.add_parser("quantise", help="int8 post-training quantisation of a model file",
+                       description="Quantise a model's float32 decompressor to int8, calibrating on its database.")
+    k.add_argument("model")
+    k.add_argument("out")
+    k.add_argument("--calibration", type=float, default=99.99, help="activation scale: this percentile of |input|")
+    k.set_defaults(func=cmd_quantise)
 
     v = sub.add_parser("evaluate", help="error and bytes of a model against its raw database",
                        description="Decompress every frame, run FK and compare with the raw database.")
