@@ -64,15 +64,20 @@ def test_mirroring_twice_is_identity():
     mm = skeleton.mirror_map(b.names, CFG)
     roles = skeleton.detect_roles(b.names, CFG, "x")
     assert b.names[mm[roles["left_foot"]]] == "Foot_R"
-    lateral = np.array([1.0, 0.0, 0.0])
-    r1, p1 = database.mirror_clip(b.rotations, b.positions, b.parents, mm, b.offsets, b.end_sites, lateral)
-    r2, p2 = database.mirror_clip(r1, p1, b.parents, mm, b.offsets, b.end_sites, lateral)
+    S = database.mirror_reflections(b.parents, mm, b.offsets, b.end_sites, np.array([0.0, 1.0, 0.0]), b.rotations)
+    r1, p1 = database.mirror_clip(b.rotations, b.positions, b.parents, mm, S)
+    r2, p2 = database.mirror_clip(r1, p1, b.parents, mm, S)
     np.testing.assert_allclose(quat.abs(r2), quat.abs(b.rotations), atol=1e-6)
     np.testing.assert_allclose(p2, b.positions, atol=1e-6)
     # and the mirror image is exact in position
     _, g0 = quat.fk(b.rotations, b.positions, b.parents)
     _, g1 = quat.fk(r1, p1, b.parents)
     np.testing.assert_allclose(g1, g0[:, mm] * [-1, 1, 1], atol=1e-6)
+    # and its joint rotations are the same kind of rotations as the original's (no half turns
+    # about the bones): mirrored left leg against original left leg, say.
+    X0, X1 = quat.to_xform(b.rotations), quat.to_xform(r1)
+    for j in range(2, len(b.names)):  # below joint_Root and Hips, whose rotations carry the heading
+        assert database._mean_angle(X1[:, j], X0[:, j]) < np.radians(60), b.names[j]
 
 
 def test_missing_joint_is_named(tmp_path):

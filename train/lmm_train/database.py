@@ -196,34 +196,71 @@ def tpose_trim(gpos: np.ndarray, parents, roles: dict, fps: float, margin_s: flo
     return start, end
 
 
+def _householder(n: np.ndarray) -> np.ndarray:
+    n = n / np.linalg.norm(n)
+    return np.eye(3) - 2.0 * np.outer(n, n)
+
+
+def _about(v: np.ndarray, angle: float) -> np.ndarray:
+    """Rotation matrix by `angle` about the unit axis v."""
+    k = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+    return np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * (k @ k)
+
+
 def _reflection(src: np.ndarray, dst: np.ndarray, lateral: np.ndarray) -> np.ndarray:
-    """The orthogonal map S with det -1 that best takes the rows of src to those of dst."""
+    """An orthogonal map S with det -1 that best takes the rows of src to those of dst (exact when
+    the rows are mirror images). With fewer than two independent rows it is one of a family
+    (see _reflection_family); this returns its first member."""
+    return _reflection_family(src, dst, lateral)[0]
+
+
+def _reflection_family(src: np.ndarray, dst: np.ndarray, lateral: np.ndarray) -> list:
     norms = np.linalg.norm(src, axis=-1)
     src, dst = src[norms > 1e-9], dst[norms > 1e-9]
-    def householder(n):
-        n = n / np.linalg.norm(n)
-        return np.eye(3) - 2.0 * np.outer(n, n)
-    if len(src) == 0:
-        return householder(lateral)
     if len(src) >= 2 and np.linalg.matrix_rank(src, tol=1e-6 * np.abs(src).max()) >= 2:
         u, _, vt = np.linalg.svd(dst.T @ src)
         d = np.diag([1.0, 1.0, -1.0 if np.linalg.det(u @ vt) > 0 else 1.0])
-        return u @ d @ vt
+        return [u @ d @ vt]
+    if len(src) == 0:
+        base = _householder(lateral)
+        return [base @ h for h in _HALF_TURNS]
     v, w = src[0] / np.linalg.norm(src[0]), dst[0] / np.linalg.norm(dst[0])
-    if np.linalg.norm(v - w) > 1e-6:
-        return householder(v - w)
-    n = lateral - np.dot(lateral, v) * v   # a plane through the bone, as lateral as it can be
-    if np.linalg.norm(n) < 1e-6:
-        n = np.cross(v, [0.0, 1.0, 0.0] if abs(v[1]) < 0.9 else [1.0, 0.0, 0.0])
-    return householder(n)
+    if np.linalg.norm(v - w) > 1e-3:
+        base = _householder(v - w)  # takes v to w
+    else:
+        n = lateral - np.dot(lateral, v) * v  # a plane through the bone, as lateral as it can be
+        if np.linalg.norm(n) < 1e-6:
+            n = np.cross(v, [0.0, 1.0, 0.0] if abs(v[1]) < 0.9 else [1.0, 0.0, 0.0])
+        base = _householder(n)
+    # Every quarter turn about the bone keeps the bone where it was: rigs differ in which one is
+    # the mirror image, so the motion decides (mirror_reflections).
+    return [base @ _about(v, a) for a in (0.0, np.pi / 2, np.pi, 3 * np.pi / 2)]
 
 
-def mirror_reflections(parents, mirror: np.ndarray, offsets: np.ndarray, end_sites: dict, lateral: np.ndarray) -> np.ndarray:
-    """Per joint j, the reflection S_j taking offsets in the frame of j's counterpart to offsets in
-    j's frame (from the rest offsets of their children), so that G'_j' = M G_j S_j mirrors the
-    animation exactly in position whatever each joint's local axis convention is."""
+_HALF_TURNS = [np.eye(3), np.diag([1.0, -1.0, -1.0]), np.diag([-1.0, 1.0, -1.0]), np.diag([-1.0, -1.0, 1.0])]
+
+
+def _mean_angle(a: np.ndarray, b: np.ndarray) -> float:
+    """Mean rotation angle between two sequences of rotation matrices [F, 3, 3]."""
+    c = (np.einsum("fij,fij->f", a, b) - 1.0) / 2.0
+    return float(np.mean(np.arccos(np.clip(c, -1.0, 1.0))))
+
+
+def mirror_reflections(parents, mirror: np.ndarray, offsets: np.ndarray, end_sites: dict, lateral: np.ndarray,
+                       lrot: np.ndarray | None = None) -> np.ndarray:
+    """Per joint k, the reflection S_k taking offsets in the frame of k's counterpart to offsets in
+    k's frame (from the rest offsets of their children), so that G'_m(k) = M G_k S_k mirrors the
+    animation exactly in position whatever each joint's local axis convention is.
+
+    Where the offsets leave S_k open (one child: any turn about the bone also fits; a leaf:
+    anything), the quarter turn is chosen from the motion `lrot`: the one that makes the mirrored
+    joint's local rotations closest to the original joint's. A mirrored walk uses the same joint
+    ranges as the original, and the wrong half turn puts the mirrored rotations about 180 degrees
+    away (as Bandai-Namco's skeleton, whose rest pose twists between the legs and the chest,
+    showed when the first choice was always taken)."""
     J = len(parents)
     S = np.empty((J, 3, 3))
+    constraints = []
     for j in range(J):
         k = int(mirror[j])
         kids = [c for c in range(J) if parents[c] == j]
@@ -232,18 +269,36 @@ def mirror_reflections(parents, mirror: np.ndarray, offsets: np.ndarray, end_sit
         if j in end_sites and k in end_sites:
             src.append(end_sites[k])
             dst.append(end_sites[j])
-        S[j] = _reflection(np.array(src).reshape(-1, 3), np.array(dst).reshape(-1, 3), lateral)
+        src, dst = np.array(src).reshape(-1, 3), np.array(dst).reshape(-1, 3)
+        S[j] = _reflection(src, dst, lateral)
+        constraints.append((src, dst))
+    if lrot is None:
+        return S
+    X = quat.to_xform(lrot)
+    for k in range(1, J):
+        if mirror[k] < k:  # a pair shares its choice, so that mirroring twice is the identity
+            S[k] = S[int(mirror[k])].T
+            continue
+        candidates = _reflection_family(*constraints[k], lateral)
+        if len(candidates) < 2:
+            continue  # determined by the offsets
+        if mirror[k] == k:  # a central joint's reflection must be its own inverse
+            candidates = [c for c in candidates if np.allclose(c @ c, np.eye(3), atol=1e-6)] or candidates
+        j = int(mirror[k])
+        left = S[parents[k]].T
+        S[k] = min(candidates, key=lambda c: _mean_angle(left @ X[:, k] @ c, X[:, j]))
+        if j != k:
+            S[j] = S[k].T
     return S
 
 
-def mirror_clip(lrot, lpos, parents, mirror: np.ndarray, offsets: np.ndarray, end_sites: dict,
-                lateral: np.ndarray) -> tuple:
-    """Mirror across the world's YZ plane (x -> -x), swapping left and right joints."""
+def mirror_clip(lrot, lpos, parents, mirror: np.ndarray, S: np.ndarray) -> tuple:
+    """Mirror across the world's YZ plane (x -> -x), swapping left and right joints, with the
+    per-joint reflections of mirror_reflections."""
     if not any(mirror[j] != j for j in range(len(mirror))):
         raise UserError("mirroring needs left/right joint pairs; none were found by name "
                         "(give [mirror] pairs in a skeleton file)")
     world = np.diag([-1.0, 1.0, 1.0])
-    S = mirror_reflections(parents, mirror, offsets, end_sites, lateral)
     grot, gpos = quat.fk(lrot, lpos, parents)
     gpos_m = gpos[:, mirror] * np.array([-1.0, 1.0, 1.0])
     # G'_j = M G_k S_k for k = mirror(j)
@@ -336,7 +391,9 @@ class ClipData:
 
 def process_file(path, cfg: SkeletonConfig, target_fps: float | None, mirror: bool, trim: bool,
                  reference: dict | None, max_frames: int | None = None) -> tuple:
-    """Returns (clips, skeleton dict). `reference` is the first file's skeleton, to compare with."""
+    """Returns (clips, skeleton dict). `reference` is the first file's skeleton, to compare with;
+    its mirror reflections (chosen on the first file) serve every file, so all clips of a database
+    mirror alike."""
     try:
         b = bvhio.load(path, max_frames=max_frames)
     except bvhio.BVHError as e:
@@ -386,10 +443,16 @@ def process_file(path, cfg: SkeletonConfig, target_fps: float | None, mirror: bo
     variants = [("", lrot, lpos)]
     if mirror:
         mm = mirror_map(names, cfg)
-        ends = {remap[j]: e * scale for j, e in b.end_sites.items() if j in remap}
-        _, rest = quat.fk(np.tile([1.0, 0.0, 0.0, 0.0], (len(names), 1)), offsets, parents)
-        lateral = rest[_leg_root(parents, offsets, roles["left_foot"], 0)] - rest[_leg_root(parents, offsets, roles["right_foot"], 0)]
-        mrot, mpos = mirror_clip(lrot, lpos, parents, mm, offsets, ends, lateral / np.linalg.norm(lateral))
+        if reference is not None and "mirror_S" in reference:
+            S = reference["mirror_S"]
+        else:
+            ends = {remap[j]: e * scale for j, e in b.end_sites.items() if j in remap}
+            _, rest = quat.fk(np.tile([1.0, 0.0, 0.0, 0.0], (len(names), 1)), offsets, parents)
+            lateral = rest[_leg_root(parents, offsets, roles["left_foot"], 0)] - \
+                rest[_leg_root(parents, offsets, roles["right_foot"], 0)]
+            S = mirror_reflections(parents, mm, offsets, ends, lateral / np.linalg.norm(lateral), lrot)
+        skel["mirror_S"] = S
+        mrot, mpos = mirror_clip(lrot, lpos, parents, mm, S)
         variants.append((" (mirrored)", mrot, mpos))
     clips = []
     sim_parents = np.concatenate([[-1], parents + 1])
