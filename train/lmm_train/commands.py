@@ -122,7 +122,7 @@ def cmd_export(args) -> int:
             "fps": db.fps, "units": db.info.get("units", ""), "mirrored": db.info.get("mirrored", "")}
     x_t, z_t = None, None
     if ck.get("qat"):
-        args.qat_scales = ck["qat"]["scales"]
+        args.qat_state = ck["qat"]
         args.int8 = True  # a quantisation-aware fit only makes sense quantised
     if args.x_dtype != "f32" or args.z_dtype != "f32" or args.int8:
         from . import quantise
@@ -266,7 +266,7 @@ def add_verbs(sub) -> None:
     q.add_argument("fit", help="the float fit's output folder (or its checkpoint.pt)")
     q.add_argument("--out", required=True, help="output folder")
     q.add_argument("--iterations", type=int, default=10000)
-    q.add_argument("--lr", type=float, default=1e-4)
+    q.add_argument("--lr", type=float, default=3e-5, help="learning rate (default 3e-5: measured better than 1e-4 from a trained fit)")
     q.add_argument("--calibration", type=float, default=99.99, help="activation scale: this percentile of |input|")
     q.add_argument("--x-dtype", default="f32", choices=["f32", "f16", "i8"], help="train against x stored so")
     q.add_argument("--z-dtype", default="f32", choices=["f32", "f16", "i8", "i4"], help="train against z stored so")

@@ -45,9 +45,34 @@ def float_layer_inputs(net: lmmfile.Network, inputs: np.ndarray) -> list:
     return out
 
 
+def input_equalisation(net: lmmfile.Network, calibration_inputs: np.ndarray, percentile: float = 99.99) -> np.ndarray:
+    """Per input dimension, the factor e_i by which to divide the normalised input so that every
+    dimension spans the same range: one int8 scale serves features of any spread (the latent's
+    dimensions, small after its regulariser, would otherwise get a few levels each)."""
+    v = float_layer_inputs(net, calibration_inputs)[0]
+    r = np.percentile(np.abs(v), percentile, axis=0) if percentile < 100 else np.abs(v).max(axis=0)
+    r = np.maximum(r, 1e-6)
+    return (r / r.max()).astype(np.float32)
+
+
+def equalise(net: lmmfile.Network, e: np.ndarray) -> lmmfile.Network:
+    """The same float function with input i normalised by std_i * e_i and layer 1's column i
+    multiplied by e_i."""
+    first = net.layers[0]
+    w = (first.weight.data * e[None, :]).astype(np.float32)
+    layers = [lmmfile.Dense(weight=lmmfile.Tensor(w), bias=first.bias, activation=first.activation)] + list(net.layers[1:])
+    return lmmfile.Network(role=net.role, layers=layers, input_mean=net.input_mean,
+                           input_std=(net.input_std * e).astype(np.float32),
+                           output_mean=net.output_mean, output_std=net.output_std)
+
+
 def quantise_network(net: lmmfile.Network, calibration_inputs: np.ndarray, percentile: float = 99.99,
-                     scales: list | None = None) -> lmmfile.Network:
-    """Post-training quantisation (or, with `scales`, the activation scales a QAT run used)."""
+                     scales: list | None = None, equalisation: np.ndarray | None = None) -> lmmfile.Network:
+    """Post-training quantisation (or, with `scales` and `equalisation`, what a QAT run used)."""
+    if equalisation is None and scales is None:
+        equalisation = input_equalisation(net, calibration_inputs, percentile)
+    if equalisation is not None:
+        net = equalise(net, np.asarray(equalisation, np.float32))
     acts = float_layer_inputs(net, calibration_inputs) if scales is None else None
     layers = []
     for i, layer in enumerate(net.layers):
@@ -123,8 +148,10 @@ def export_options(networks: list, db, z: np.ndarray, args) -> tuple:
         rng = np.random.default_rng(0)
         rows = rng.choice(db.frames, size=min(db.frames, 50000), replace=False)
         calib = np.concatenate([x_t.dequantised()[rows], z_t.dequantised()[rows]], axis=1)
-        qat = getattr(args, "qat_scales", None)
-        networks = [quantise_network(dec, calib, percentile=getattr(args, "calibration", 99.99), scales=qat)] + networks[1:]
+        qat = getattr(args, "qat_state", None)
+        networks = [quantise_network(dec, calib, percentile=getattr(args, "calibration", 99.99),
+                                     scales=qat["scales"] if qat else None,
+                                     equalisation=np.asarray(qat["equalisation"]) if qat else None)] + networks[1:]
         notes["weights"] = "int8 per-channel; " + networks[0].layers[0].input_quant.calibration
     return networks, x_t, z_t, notes
 
@@ -153,6 +180,9 @@ class QAT:
         rng = np.random.default_rng(0)
         rows = rng.choice(db.frames, size=min(db.frames, 50000), replace=False)
         calib = np.concatenate([x_t.dequantised()[rows], z_t.dequantised()[rows]], axis=1)
+        self.equalisation = input_equalisation(net, calib, percentile)
+        net = equalise(net, self.equalisation)
+        self.e = torch.as_tensor(self.equalisation)
         acts = float_layer_inputs(net, calib)
         self.scales = []
         for i, a in enumerate(acts):
@@ -168,7 +198,8 @@ class QAT:
         if self.x_quant is not None:
             xq = torch.as_tensor(x_t.dequantised())
             trainer.X = xq  # the network sees the stored features
-        trainer.qat_state = {"scales": self.scales, "percentile": percentile, "x_dtype": x_dtype, "z_dtype": z_dtype}
+        trainer.qat_state = {"scales": self.scales, "equalisation": self.equalisation.tolist(), "percentile": percentile,
+                             "x_dtype": x_dtype, "z_dtype": z_dtype}
 
     def _column_quant(self, t: lmmfile.Tensor):
         levels = 127 if t.dtype == "i8" else 7
@@ -183,10 +214,11 @@ class QAT:
         torch = self.torch
         dec = self.trainer.decompressor
         n = len(dec.layers)
+        v = v / self.e  # the exported network's equalised input (see equalise)
         for i, layer in enumerate(dec.layers):
             qmin = -QMAX if self.signed[i] else 0
             v = torch.fake_quantize_per_tensor_affine(v, float(self.scales[i]), 0, qmin, QMAX)
-            w = layer.weight
+            w = layer.weight * self.e if i == 0 else layer.weight
             ws = (w.detach().abs().amax(dim=1) / QMAX).clamp_min(1e-12)
             wq = torch.fake_quantize_per_channel_affine(w, ws, torch.zeros(w.shape[0], dtype=torch.int32), 0, -QMAX, QMAX)
             v = torch.nn.functional.linear(v, wq, layer.bias)
