@@ -25,7 +25,7 @@ constexpr std::int64_t kLimitMacsAvx2 = kFmaAccumulators * 8;
 constexpr std::int64_t kLimitMacsSse = kFmaAccumulators * 4;
 constexpr std::int64_t kLimitMacsVnni512 = kFmaAccumulators * 64;
 constexpr std::int64_t kLimitMacsVnni256 = kFmaAccumulators * 32;
-constexpr std::int64_t kLimitMacsMaddubs = kFmaAccumulators * 32;
+constexpr std::int64_t kLimitMacsMaddubs = 6 * 32;  // AVX2: six accumulators (see limits_x86.cpp)
 constexpr std::int64_t kLimitMacsMaddubs512 = kFmaAccumulators * 64;
 
 }  // namespace lmm::bench

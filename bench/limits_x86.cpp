@@ -96,34 +96,37 @@ __attribute__((target("avx2,avx512f,avx512vl,avx512vnni"))) std::int32_t dot_pea
   return _mm256_extract_epi32(s, 0) + _mm256_extract_epi32(s, 7);
 }
 
-// AVX2 without VNNI: u8 x s8 pairs (maddubs, int16), pairs of int16 (madd with ones), add.
+// Without VNNI: u8 x s8 pairs (maddubs, int16), pairs of int16 (madd with ones), add. Each
+// accumulator gets its own input register, re-dirtied every round, so the compiler cannot
+// compute one product and add it twelve (or six) times.
+#define LMM_ACC6(X) X(0) X(1) X(2) X(3) X(4) X(5)
+
 __attribute__((target("avx2"))) std::int32_t dot_peak_avx2_maddubs(std::int64_t iterations) {
-  __m256i a = _mm256_set1_epi8(3), b = _mm256_set1_epi8(-2), ones = _mm256_set1_epi16(1);
-#define DECL(i) __m256i c##i = _mm256_set1_epi32(i);
-  LMM_ACC12(DECL)
+  const __m256i b = _mm256_set1_epi8(-2), ones = _mm256_set1_epi16(1);
+#define DECL(i) __m256i c##i = _mm256_set1_epi32(i), a##i = _mm256_set1_epi8(static_cast<char>(3 + i));
+  LMM_ACC6(DECL)
 #undef DECL
   for (std::int64_t k = 0; k < iterations; ++k) {
-#define STEP(i) c##i = _mm256_add_epi32(c##i, _mm256_madd_epi16(_mm256_maddubs_epi16(a, b), ones));
-    LMM_ACC12(STEP)
+#define STEP(i) c##i = _mm256_add_epi32(c##i, _mm256_madd_epi16(_mm256_maddubs_epi16(a##i, b), ones));
+    LMM_ACC6(STEP)
 #undef STEP
-    __asm__ volatile("" : "+x"(a));
+    __asm__ volatile("" : "+x"(a0), "+x"(a1), "+x"(a2), "+x"(a3), "+x"(a4), "+x"(a5));
   }
-  __m256i s = _mm256_add_epi32(_mm256_add_epi32(_mm256_add_epi32(c0, c1), _mm256_add_epi32(c2, c3)),
-                               _mm256_add_epi32(_mm256_add_epi32(c4, c5), _mm256_add_epi32(c6, c7)));
-  s = _mm256_add_epi32(s, _mm256_add_epi32(_mm256_add_epi32(c8, c9), _mm256_add_epi32(c10, c11)));
+  __m256i s = _mm256_add_epi32(_mm256_add_epi32(_mm256_add_epi32(c0, c1), _mm256_add_epi32(c2, c3)), _mm256_add_epi32(c4, c5));
   return _mm256_extract_epi32(s, 0) + _mm256_extract_epi32(s, 7);
 }
 
 __attribute__((target("avx512f,avx512bw"))) std::int32_t dot_peak_avx512bw_maddubs(std::int64_t iterations) {
-  __m512i a = _mm512_set1_epi8(3), b = _mm512_set1_epi8(-2), ones = _mm512_set1_epi16(1);
-#define DECL(i) __m512i c##i = _mm512_set1_epi32(i);
+  const __m512i b = _mm512_set1_epi8(-2), ones = _mm512_set1_epi16(1);
+#define DECL(i) __m512i c##i = _mm512_set1_epi32(i), a##i = _mm512_set1_epi8(static_cast<char>(3 + i));
   LMM_ACC12(DECL)
 #undef DECL
   for (std::int64_t k = 0; k < iterations; ++k) {
-#define STEP(i) c##i = _mm512_add_epi32(c##i, _mm512_madd_epi16(_mm512_maddubs_epi16(a, b), ones));
+#define STEP(i) c##i = _mm512_add_epi32(c##i, _mm512_madd_epi16(_mm512_maddubs_epi16(a##i, b), ones));
     LMM_ACC12(STEP)
 #undef STEP
-    __asm__ volatile("" : "+v"(a));
+    __asm__ volatile("" : "+v"(a0), "+v"(a1), "+v"(a2), "+v"(a3), "+v"(a4), "+v"(a5), "+v"(a6), "+v"(a7), "+v"(a8),
+                     "+v"(a9), "+v"(a10), "+v"(a11));
   }
   __m512i s = _mm512_add_epi32(_mm512_add_epi32(_mm512_add_epi32(c0, c1), _mm512_add_epi32(c2, c3)),
                                _mm512_add_epi32(_mm512_add_epi32(c4, c5), _mm512_add_epi32(c6, c7)));

@@ -82,6 +82,10 @@ def main() -> int:
     p.add_argument("--out", default=str(Path(__file__).resolve().parent / "results"))
     p.add_argument("--no-timing", action="store_true")
     args = p.parse_args()
+    for key in ("db", "raw", "float", "qat", "lmm", "bench", "work", "out"):
+        setattr(args, key, str(Path(getattr(args, key)).resolve()))
+    args.latent = [f"{n}={Path(a).resolve()}:{Path(b).resolve()}" for n, (a, b) in
+                   ((s.split("=", 1)[0], s.split("=", 1)[1].split(":", 1)) for s in args.latent)]
     work, out = Path(args.work), Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     rows = []

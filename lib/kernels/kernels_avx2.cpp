@@ -1,9 +1,17 @@
 // AVX2 + FMA kernels: float, and int8 with maddubs on |q| and sign-adjusted weights (psignb),
 // so no int16 pair can saturate; compiled with this instruction set's flags only.
+#ifndef LMM_SINGLE_ACCUMULATORS
 #define LMM_SINGLE_ACCUMULATORS 8
+#endif
+#ifndef LMM_BATCH_ROWS
 #define LMM_BATCH_ROWS 6
+#endif
+#ifndef LMM_BATCH_REGS
 #define LMM_BATCH_REGS 2
+#endif
+#ifndef LMM_PREFETCH_ROWS
 #define LMM_PREFETCH_ROWS 4
+#endif
 #include "kernels/kernels_impl.hpp"
 #include "kernels/kernels_i8_impl.hpp"
 

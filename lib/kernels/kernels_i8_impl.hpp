@@ -28,6 +28,7 @@
 #define LMM_I8_BATCH_REGS 2
 #endif
 
+
 namespace lmm::detail {
 namespace {
 
@@ -93,7 +94,9 @@ inline void single_block_i8(const PackedDenseI8& layer, std::uint32_t b, const s
   const std::int8_t* block = layer.block(b);
   typename Ops::V acc[K];
   for (int k = 0; k < K; ++k) acc[k] = Ops::zero();
-  for (std::uint32_t g = 0; g < layer.groups(); ++g) {
+  // The rows are read in order: the hardware prefetchers keep up (software prefetch measured slower).
+  const std::uint32_t groups = layer.groups();
+  for (std::uint32_t g = 0; g < groups; ++g) {
     const typename Ops::V x = Ops::broadcast4(q + 4 * g);
     const std::int8_t* w = block + g * row;
     for (int k = 0; k < K; ++k) acc[k] = Ops::dot(acc[k], x, Ops::load(w + k * reg_bytes));

@@ -1,9 +1,17 @@
 // armv7 NEON kernels: float, and int8 with widening multiplies (no pairwise add across
 // registers on armv7: the halves are added with vpadd_s32).
+#ifndef LMM_SINGLE_ACCUMULATORS
 #define LMM_SINGLE_ACCUMULATORS 8
+#endif
+#ifndef LMM_BATCH_ROWS
 #define LMM_BATCH_ROWS 3
+#endif
+#ifndef LMM_BATCH_REGS
 #define LMM_BATCH_REGS 4
+#endif
+#ifndef LMM_PREFETCH_ROWS
 #define LMM_PREFETCH_ROWS 4
+#endif
 #include "kernels/kernels_impl.hpp"
 #define LMM_I8_BATCH_REGS 4
 #include "kernels/kernels_i8_impl.hpp"

@@ -1,9 +1,17 @@
 // aarch64 Advanced SIMD kernels: float, and int8 without the dot-product extension (widening
 // multiplies vmull_s8, pairwise adds to int32).
+#ifndef LMM_SINGLE_ACCUMULATORS
 #define LMM_SINGLE_ACCUMULATORS 8
+#endif
+#ifndef LMM_BATCH_ROWS
 #define LMM_BATCH_ROWS 6
+#endif
+#ifndef LMM_BATCH_REGS
 #define LMM_BATCH_REGS 4
+#endif
+#ifndef LMM_PREFETCH_ROWS
 #define LMM_PREFETCH_ROWS 4
+#endif
 #include "kernels/kernels_impl.hpp"
 #define LMM_I8_BATCH_REGS 4
 #include "kernels/kernels_i8_impl.hpp"

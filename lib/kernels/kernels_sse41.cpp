@@ -1,8 +1,16 @@
 // SSE4.1 kernels: float, and int8 with pmaddubsw on |q| and sign-adjusted weights (SSSE3).
+#ifndef LMM_SINGLE_ACCUMULATORS
 #define LMM_SINGLE_ACCUMULATORS 8
+#endif
+#ifndef LMM_BATCH_ROWS
 #define LMM_BATCH_ROWS 3
+#endif
+#ifndef LMM_BATCH_REGS
 #define LMM_BATCH_REGS 4
+#endif
+#ifndef LMM_PREFETCH_ROWS
 #define LMM_PREFETCH_ROWS 4
+#endif
 #include "kernels/kernels_impl.hpp"
 #define LMM_I8_BATCH_REGS 4
 #include "kernels/kernels_i8_impl.hpp"

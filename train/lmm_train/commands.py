@@ -121,6 +121,8 @@ def cmd_export(args) -> int:
     meta = {"seed": ck["config"]["seed"], "iterations": ck["iteration"], "database": Path(args.database).name,
             "fps": db.fps, "units": db.info.get("units", ""), "mirrored": db.info.get("mirrored", "")}
     x_t, z_t = None, None
+    if args.compact:
+        args.int8, args.x_dtype, args.z_dtype = True, "i8", "i8"
     if ck.get("qat"):
         args.qat_state = ck["qat"]
         args.int8 = True  # a quantisation-aware fit only makes sense quantised
@@ -281,6 +283,9 @@ def add_verbs(sub) -> None:
     e.add_argument("--no-raw", action="store_true", help="write model.lmm only (raw.lmm depends on the database alone)")
     e.add_argument("--int8", action="store_true", help="int8 weights (post-training quantisation, or the scales "
                                                      "of a 'finetune' fit)")
+    e.add_argument("--compact", action="store_true",
+                   help="int8 weights, int8 x and int8 z: with a latent of 24 ('fit --latent 24') the smallest file "
+                        "that stays under 1.5 cm on the demo data (27.9x, 1.04 cm; see bench/results/rate_distortion.md)")
     e.add_argument("--calibration", type=float, default=99.99, help="PTQ activation scale: this percentile of |input|")
     e.add_argument("--x-dtype", default="f32", choices=["f32", "f16", "i8"], help="storage of x in the database")
     e.add_argument("--z-dtype", default="f32", choices=["f32", "f16", "i8", "i4"], help="storage of z in the database")
