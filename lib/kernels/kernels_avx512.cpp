@@ -1,7 +1,10 @@
 // AVX-512 kernels: float, and int8 with AVX-512BW (maddubs on |q| and sign-adjusted weights, so
 // no int16 pair can saturate); compiled with this instruction set's flags only.
+// 16 registers of outputs per block (256 floats): the 338-wide output layer takes two passes over
+// the hidden layer's non-zero inputs instead of three, over 1 KB contiguous rows; measured
+// 5.8-6.3 us per pose against 7.2-7.6 us with 8 on the demo model (12 and 24 were slower).
 #ifndef LMM_SINGLE_ACCUMULATORS
-#define LMM_SINGLE_ACCUMULATORS 8
+#define LMM_SINGLE_ACCUMULATORS 16
 #endif
 #ifndef LMM_BATCH_ROWS
 #define LMM_BATCH_ROWS 12
