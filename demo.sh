@@ -62,7 +62,7 @@ ok = worst < 0.01 and py["frames"] == cpp["frames"] and py["compressed_bytes"] =
 print(f"trainer and runtime {'agree' if ok else 'DISAGREE'}: largest difference {worst:.6f} cm (limit 0.01)")
 sys.exit(0 if ok else 1)
 PYEOF
-step "int8: post-training quantisation of the same decompressor (runtime and trainer agree bit for bit)"
+step "int8: post-training quantisation of the same decompressor (first layer kept float32; --all-int8 for all)"
 "$PY" -m lmm_train quantise "$OUT/model.lmm" "$OUT/model_int8.lmm"
 "$LMM_BIN" compare "$OUT/model_int8.lmm" "$OUT/raw.lmm" --json | tee "$OUT/compare_int8.json"
 step "6/6 a reconstructed clip as BVH"

@@ -388,7 +388,7 @@ int main(int argc, char** argv) {
   }
   suite.raw = load(suite.options.raw, KernelPath::Scalar, true);
   const Model& m = *suite.models.at("scalar");
-  if (m.network(NetworkRole::Decompressor) == nullptr || m.network(NetworkRole::Decompressor)->layers[0].dtype != DType::F32) {
+  if (m.network(NetworkRole::Decompressor) == nullptr || m.network(NetworkRole::Decompressor)->has_int8_layers()) {
     std::fprintf(stderr, "lmm_bench: --model must be a float32 model (give an int8 one with --int8)\n");
     return 1;
   }

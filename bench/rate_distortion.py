@@ -5,8 +5,12 @@ bytes, the study's compression ratio, joint error (measured by the C++ runtime, 
 and time per pose (single and batch 256, `lmm_bench`, all in one benchmark run); and the
 latent study (latent size x z storage) for the compression target.
 
-    rate_distortion.py --db db.npz --raw raw.lmm --float FIT --qat FIT [--latent N=FIT:QATFIT ...]
+    rate_distortion.py --db db.npz --raw raw.lmm --float FIT --qat FIT --qat-all-int8 FIT
+                       [--latent N=FIT:QATFIT ...]
                        --lmm build/tools/lmm --bench build/bench/lmm_bench --out bench/results
+
+int8 rows come in two kinds: the first layer kept float32 (export's default) and all layers int8
+(--all-int8; QAT fits are made one way or the other by `finetune [--all-int8]`).
 """
 from __future__ import annotations
 
@@ -25,11 +29,11 @@ def sh(cmd, **kw):
     return subprocess.run([str(c) for c in cmd], check=True, **kw)
 
 
-def export(args, fit, out: Path, int8: bool, x: str, z: str) -> Path:
+def export(args, fit, out: Path, int8: bool, x: str, z: str, extra=()) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     if not (out / "model.lmm").exists():
         cmd = [sys.executable, "-m", "lmm_train", "export", args.db, fit, "--out", out, "--no-raw",
-               "--x-dtype", x, "--z-dtype", z]
+               "--x-dtype", x, "--z-dtype", z, *extra]
         if int8:
             cmd.append("--int8")
         sh(cmd, cwd=TRAIN)
@@ -47,7 +51,7 @@ def timings(args, rows: list, out: Path) -> dict:
     result = {}
     float_model = next(r["model"] for r in rows if r["weights"] == "float32")
     for r in rows:
-        is_int8 = r["weights"] != "float32"
+        is_int8 = r["weights"] != "float32"  # int8 rows with a float32 first layer run int8 cases too
         path = "avx512vnni" if is_int8 else "avx512"
         prefix = "lmm_int8" if is_int8 else "lmm"
         json_path = out / f"rd_{r['name']}.json"
@@ -74,7 +78,8 @@ def main() -> int:
     p.add_argument("--db", required=True)
     p.add_argument("--raw", required=True)
     p.add_argument("--float", required=True, help="float fit folder (latent 32)")
-    p.add_argument("--qat", required=True, help="finetune folder of that fit")
+    p.add_argument("--qat", required=True, help="finetune folder of that fit (float32 first layer)")
+    p.add_argument("--qat-all-int8", required=True, help="finetune --all-int8 folder of that fit")
     p.add_argument("--latent", action="append", default=[], help="N=FLOATFIT:QATFIT for the latent study")
     p.add_argument("--lmm", required=True)
     p.add_argument("--bench", required=True)
@@ -82,26 +87,36 @@ def main() -> int:
     p.add_argument("--out", default=str(Path(__file__).resolve().parent / "results"))
     p.add_argument("--no-timing", action="store_true")
     args = p.parse_args()
-    for key in ("db", "raw", "float", "qat", "lmm", "bench", "work", "out"):
+    for key in ("db", "raw", "float", "qat", "qat_all_int8", "lmm", "bench", "work", "out"):
         setattr(args, key, str(Path(getattr(args, key)).resolve()))
     args.latent = [f"{n}={Path(a).resolve()}:{Path(b).resolve()}" for n, (a, b) in
                    ((s.split("=", 1)[0], s.split("=", 1)[1].split(":", 1)) for s in args.latent)]
     work, out = Path(args.work), Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     rows = []
-    for weights, fit, int8 in (("float32", args.float, False), ("int8 PTQ", args.float, True), ("int8 QAT", args.qat, True)):
+    variants = (("float32", "float32", args.float, False, ()),
+                ("int8_PTQ_float1", "int8 PTQ, layer 1 float32", args.float, True, ()),
+                ("int8_PTQ_all", "int8 PTQ, all int8", args.float, True, ("--all-int8",)),
+                ("int8_QAT_float1", "int8 QAT, layer 1 float32", args.qat, True, ()),
+                ("int8_QAT_all", "int8 QAT, all int8", args.qat_all_int8, True, ()))
+    for key, weights, fit, int8, extra in variants:
         for db in ("f32", "f16", "i8"):
-            name = f"{weights.replace(' ', '_')}_{db}"
-            model = export(args, fit, work / name, int8, db, db)
+            name = f"{key}_{db}"
+            model = export(args, fit, work / name, int8, db, db, extra)
             rows.append({"name": name, "weights": weights, "db": db, "model": str(model), **compare(args, model)})
     latent_rows = []
     for spec in args.latent:
         n, dirs = spec.split("=", 1)
-        _, qat = dirs.split(":", 1)
+        float_fit, qat = dirs.split(":", 1)
         for z in ("i8", "i4"):
             name = f"latent{n}_int8_x_i8_z_{z}"
             model = export(args, qat, work / name, True, "i8", z)
-            latent_rows.append({"name": name, "latent": int(n), "z": z, "model": str(model), **compare(args, model)})
+            latent_rows.append({"name": name, "latent": int(n), "z": z, "weights": "int8 QAT, all int8",
+                                "model": str(model), **compare(args, model)})
+        name = f"latent{n}_float1_x_i8_z_i8"
+        model = export(args, float_fit, work / name, True, "i8", "i8")
+        latent_rows.append({"name": name, "latent": int(n), "z": "i8", "weights": "int8 PTQ, layer 1 float32",
+                            "model": str(model), **compare(args, model)})
     times = {} if args.no_timing else timings(args, rows, out)
     labels = {"f32": "float32", "f16": "float16", "i8": "int8", "i4": "int4"}
     lines = ["# Rate-distortion on the LaFAN1 demo data\n",
@@ -116,11 +131,11 @@ def main() -> int:
                      f"{r['compression_ratio']:.2f}x | {r['mean_joint_error_cm']:.3f} | {r['p99_joint_error_cm']:.3f} | "
                      f"{t.get('single', float('nan')):,.0f} | {t.get('batch256', float('nan')):,.0f} |")
     if latent_rows:
-        lines += ["", "## Latent size and bits per latent value (int8 QAT weights, int8 x)\n",
-                  "| latent | z storage | bytes per frame | compression ratio | mean error (cm) | p99 error (cm) |",
-                  "|---:|---|---:|---:|---:|---:|"]
+        lines += ["", "## Latent size and bits per latent value (int8 weights, int8 x)\n",
+                  "| latent | weights | z storage | bytes per frame | compression ratio | mean error (cm) | p99 error (cm) |",
+                  "|---:|---|---|---:|---:|---:|---:|"]
         for r in latent_rows:
-            lines.append(f"| {r['latent']} | {labels[r['z']]} | {r['compressed_bytes'] / r['frames']:.1f} | "
+            lines.append(f"| {r['latent']} | {r['weights']} | {labels[r['z']]} | {r['compressed_bytes'] / r['frames']:.1f} | "
                          f"{r['compression_ratio']:.2f}x | {r['mean_joint_error_cm']:.3f} | {r['p99_joint_error_cm']:.3f} |")
     text = "\n".join(lines) + "\n"
     (out / "rate_distortion.md").write_text(text)

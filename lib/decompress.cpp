@@ -133,11 +133,21 @@ const float* run_network(const Model::Impl& m, const detail::PackedNetwork& net,
     }
     const float* in = ws.ping();
     float* out = ws.pong();
-    for (const detail::PackedDenseI8& layer : net.layers_i8) {
-      if (rows == 1) {
-        m.kernels->dense_i8_single(layer, in, out, ws.quantised());
+    for (const detail::PackedStep& step : net.steps) {
+      if (step.is_float) {
+        const detail::PackedDense& layer = net.layers[step.index];
+        if (rows == 1) {
+          m.kernels->dense_single(layer, in, out, ws.indices());
+        } else {
+          m.kernels->dense_batch(layer, in, ws.width(), out, ws.width(), rows);
+        }
       } else {
-        m.kernels->dense_i8_batch(layer, in, ws.width(), out, ws.width(), rows, ws.quantised());
+        const detail::PackedDenseI8& layer = net.layers_i8[step.index];
+        if (rows == 1) {
+          m.kernels->dense_i8_single(layer, in, out, ws.quantised());
+        } else {
+          m.kernels->dense_i8_batch(layer, in, ws.width(), out, ws.width(), rows, ws.quantised());
+        }
       }
       in = out;
       out = (out == ws.ping()) ? ws.pong() : ws.ping();

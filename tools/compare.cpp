@@ -15,6 +15,18 @@
 namespace lmm::tools {
 namespace {
 
+// "int8", or per layer joined by '+' when the layers differ ("float32+int8"), as the trainer's
+// evaluate says it.
+std::string weights_dtype(const lmm::NetworkInfo& net) {
+  std::string all;
+  bool same = true;
+  for (const lmm::LayerInfo& l : net.layers) {
+    same = same && l.dtype == net.layers.front().dtype;
+    all += (all.empty() ? "" : "+") + std::string(lmm::dtype_name(l.dtype));
+  }
+  return same ? lmm::dtype_name(net.layers.front().dtype) : all;
+}
+
 // numpy.percentile's default (linear interpolation between closest ranks).
 double percentile(std::vector<float> v, double p) {
   if (v.empty()) return 0.0;
@@ -151,7 +163,7 @@ int command_compare(const std::vector<std::string>& args) {
   j.value("database_bytes", static_cast<unsigned long long>(std::llround(database_bytes)));
   j.value("compression_ratio", raw_bytes / compressed);
   j.value("x_dtype", dtype_name(db.x.dtype)).value("z_dtype", dtype_name(db.z.dtype));
-  j.value("weights_dtype", dtype_name(net->layers.front().dtype));
+  j.value("weights_dtype", weights_dtype(*net));
   j.value("kernel_path", kernel_path_name(model->kernel_path()));
   j.value("decompress_seconds", seconds).value("ns_per_pose_batch256", seconds * 1e9 / db.frames);
   j.end_object();

@@ -66,6 +66,13 @@ struct NetworkInfo {
   std::uint32_t outputs() const noexcept { return layers.empty() ? 0 : layers.back().outputs; }
   std::size_t parameter_bytes = 0;  // layers + normalisation
   std::size_t multiply_adds() const noexcept;
+  // Any int8 layer makes the network follow the format's int8 arithmetic; float32 layers may
+  // sit among int8 ones (typically the first: its 8-bit input costs the most accuracy).
+  bool has_int8_layers() const noexcept {
+    for (const LayerInfo& l : layers)
+      if (l.dtype == DType::I8) return true;
+    return false;
+  }
 };
 
 struct Clip {

@@ -19,6 +19,42 @@ std::size_t PackedNetwork::bytes() const noexcept {
 
 namespace {
 
+// Packs float layer `d`; with `in_mean`/`in_std`, folds the input normalisation into it, and with
+// `out_mean`/`out_std`, the output de-normalisation.
+void pack_float_layer(const fb::Dense* d, PackedDense& p, bool skip_zero_inputs, std::uint32_t block_panels,
+                      const float* in_mean, const float* in_std, const float* out_mean, const float* out_std) {
+  p.inputs = d->inputs();
+  p.outputs = d->outputs();
+  p.outputs_padded = pad_to_panel(d->outputs());
+  p.activation = static_cast<Activation>(d->activation());
+  p.skip_zero_inputs = skip_zero_inputs;
+  p.block_panels = block_panels;
+  p.weights.assign(std::size_t(p.outputs_padded) * p.inputs, 0.0f);
+  p.bias.assign(p.outputs_padded, 0.0f);
+  const float* w = d->weight()->f32()->data();
+  for (std::uint32_t o = 0; o < p.outputs; ++o) {
+    const double scale = out_std ? out_std[o] : 1.0;
+    double bias = d->bias()->Get(o);
+    const std::uint32_t b = o / (block_panels * kPanel);
+    const std::uint32_t width = p.block_width(b);
+    float* column = p.weights.data() + std::size_t(b) * block_panels * kPanel * p.inputs + (o - b * block_panels * kPanel);
+    for (std::uint32_t i = 0; i < p.inputs; ++i) {
+      double wi = w[std::size_t(o) * p.inputs + i];
+      if (in_std) {
+        // W ((v - mean) / std) = (W / std) v - W mean / std
+        wi /= in_std[i];
+        bias -= wi * in_mean[i];
+      }
+      column[std::size_t(i) * width] = static_cast<float>(wi * scale);
+    }
+    p.bias[o] = static_cast<float>(out_std ? bias * scale + out_mean[o] : bias);
+  }
+}
+
+bool after_relu(const fb::Network* net, flatbuffers::uoffset_t l) {
+  return l > 0 && static_cast<Activation>(net->layers()->Get(l - 1)->activation()) == Activation::ReLU;
+}
+
 void pack_float_network(const fb::Network* net, PackedNetwork* out, bool skip_zero_inputs, std::uint32_t block_panels) {
   const flatbuffers::uoffset_t count = net->layers()->size();
   out->role = static_cast<NetworkRole>(net->role());
@@ -32,37 +68,11 @@ void pack_float_network(const fb::Network* net, PackedNetwork* out, bool skip_ze
 
   out->layers.resize(count);
   for (flatbuffers::uoffset_t l = 0; l < count; ++l) {
-    const fb::Dense* d = net->layers()->Get(l);
-    PackedDense& p = out->layers[l];
-    p.inputs = d->inputs();
-    p.outputs = d->outputs();
-    p.outputs_padded = pad_to_panel(d->outputs());
-    p.activation = static_cast<Activation>(d->activation());
-    p.skip_zero_inputs =
-        skip_zero_inputs && l > 0 && static_cast<Activation>(net->layers()->Get(l - 1)->activation()) == Activation::ReLU;
-    p.block_panels = block_panels;
-    p.weights.assign(std::size_t(p.outputs_padded) * p.inputs, 0.0f);
-    p.bias.assign(p.outputs_padded, 0.0f);
-    const float* w = d->weight()->f32()->data();
     const bool first = l == 0, last = l + 1 == count;
-    for (std::uint32_t o = 0; o < p.outputs; ++o) {
-      const double scale = (last && fold_output) ? out_std[o] : 1.0;
-      double bias = d->bias()->Get(o);
-      const std::uint32_t b = o / (block_panels * kPanel);
-      const std::uint32_t width = p.block_width(b);
-      float* column = p.weights.data() + std::size_t(b) * block_panels * kPanel * p.inputs + (o - b * block_panels * kPanel);
-      for (std::uint32_t i = 0; i < p.inputs; ++i) {
-        double wi = w[std::size_t(o) * p.inputs + i];
-        if (first) {
-          // W ((v - mean) / std) = (W / std) v - W mean / std
-          wi /= in_std[i];
-          bias -= wi * in_mean[i];
-        }
-        column[std::size_t(i) * width] = static_cast<float>(wi * scale);
-      }
-      p.bias[o] = static_cast<float>((last && fold_output) ? bias * scale + out_mean[o] : bias);
-    }
-    out->max_width_padded = std::max(out->max_width_padded, p.outputs_padded);
+    pack_float_layer(net->layers()->Get(l), out->layers[l], skip_zero_inputs && after_relu(net, l), block_panels,
+                     first ? in_mean : nullptr, first ? in_std : nullptr, last && fold_output ? out_mean : nullptr,
+                     last && fold_output ? out_std : nullptr);
+    out->max_width_padded = std::max(out->max_width_padded, out->layers[l].outputs_padded);
   }
   if (!fold_output) {
     out->output_mean.assign(out_mean, out_mean + out->outputs);
@@ -71,7 +81,44 @@ void pack_float_network(const fb::Network* net, PackedNetwork* out, bool skip_ze
   out->max_width_padded = std::max(out->max_width_padded, pad_to_panel(out->inputs));
 }
 
-void pack_int8_network(const fb::Network* net, PackedNetwork* out, std::uint32_t block_panels) {
+void pack_int8_layer(const fb::Dense* d, PackedDenseI8& p, std::uint32_t block_panels) {
+  const fb::ActivationQuant* q = d->input_quant();
+  p.inputs = d->inputs();
+  p.inputs_padded = (d->inputs() + 3) / 4 * 4;
+  p.outputs = d->outputs();
+  p.outputs_padded = pad_to_panel(d->outputs());
+  p.activation = static_cast<Activation>(d->activation());
+  p.input_scale = q->scale();
+  p.inverse_input_scale = 1.0f / q->scale();  // as the reference: one float32 division
+  p.qmin = q->qmin();
+  p.qmax = q->qmax();
+  p.block_panels = block_panels;
+  p.weights.assign(std::size_t(p.outputs_padded) * p.inputs_padded, 0);
+  p.scale.assign(p.outputs_padded, 0.0f);
+  p.bias.assign(p.outputs_padded, 0.0f);
+  p.weight_sums.assign(p.outputs_padded, 0);
+  const std::int8_t* w = d->weight()->i8()->data();
+  for (std::uint32_t o = 0; o < p.outputs; ++o) {
+    const std::uint32_t b = o / (block_panels * kPanel);
+    const std::uint32_t width = p.block_width(b);
+    const std::uint32_t k = o - b * block_panels * kPanel;
+    std::int8_t* block = p.weights.data() + std::size_t(b) * block_panels * kPanel * p.inputs_padded;
+    std::int32_t sum = 0;
+    for (std::uint32_t i = 0; i < p.inputs; ++i) {
+      const std::int8_t v = w[std::size_t(o) * p.inputs + i];
+      block[(std::size_t(i / 4) * width + k) * 4 + i % 4] = v;
+      sum += v;
+    }
+    p.weight_sums[o] = sum;
+    p.scale[o] = d->weight()->scales()->Get(o) * q->scale();
+    p.bias[o] = d->bias()->Get(o);
+  }
+}
+
+// A network with int8 layers, maybe some float32 ones among them: nothing is folded, the kernels
+// follow the format's arithmetic from the normalised input.
+void pack_int8_network(const fb::Network* net, PackedNetwork* out, bool skip_zero_inputs, std::uint32_t block_panels,
+                       std::uint32_t block_panels_i8) {
   const flatbuffers::uoffset_t count = net->layers()->size();
   out->role = static_cast<NetworkRole>(net->role());
   out->inputs = net->layers()->Get(0)->inputs();
@@ -80,42 +127,22 @@ void pack_int8_network(const fb::Network* net, PackedNetwork* out, std::uint32_t
   out->input_std.assign(net->input_std()->begin(), net->input_std()->end());
   out->output_mean.assign(net->output_mean()->begin(), net->output_mean()->end());
   out->output_std.assign(net->output_std()->begin(), net->output_std()->end());
-  out->layers_i8.resize(count);
   for (flatbuffers::uoffset_t l = 0; l < count; ++l) {
     const fb::Dense* d = net->layers()->Get(l);
-    const fb::ActivationQuant* q = d->input_quant();
-    PackedDenseI8& p = out->layers_i8[l];
-    p.inputs = d->inputs();
-    p.inputs_padded = (d->inputs() + 3) / 4 * 4;
-    p.outputs = d->outputs();
-    p.outputs_padded = pad_to_panel(d->outputs());
-    p.activation = static_cast<Activation>(d->activation());
-    p.input_scale = q->scale();
-    p.inverse_input_scale = 1.0f / q->scale();  // as the reference: one float32 division
-    p.qmin = q->qmin();
-    p.qmax = q->qmax();
-    p.block_panels = block_panels;
-    p.weights.assign(std::size_t(p.outputs_padded) * p.inputs_padded, 0);
-    p.scale.assign(p.outputs_padded, 0.0f);
-    p.bias.assign(p.outputs_padded, 0.0f);
-    p.weight_sums.assign(p.outputs_padded, 0);
-    const std::int8_t* w = d->weight()->i8()->data();
-    for (std::uint32_t o = 0; o < p.outputs; ++o) {
-      const std::uint32_t b = o / (block_panels * kPanel);
-      const std::uint32_t width = p.block_width(b);
-      const std::uint32_t k = o - b * block_panels * kPanel;
-      std::int8_t* block = p.weights.data() + std::size_t(b) * block_panels * kPanel * p.inputs_padded;
-      std::int32_t sum = 0;
-      for (std::uint32_t i = 0; i < p.inputs; ++i) {
-        const std::int8_t v = w[std::size_t(o) * p.inputs + i];
-        block[(std::size_t(i / 4) * width + k) * 4 + i % 4] = v;
-        sum += v;
-      }
-      p.weight_sums[o] = sum;
-      p.scale[o] = d->weight()->scales()->Get(o) * q->scale();
-      p.bias[o] = d->bias()->Get(o);
+    PackedStep step;
+    step.is_float = d->weight()->dtype() == fb::DType_F32;
+    if (step.is_float) {
+      step.index = static_cast<std::uint32_t>(out->layers.size());
+      out->layers.emplace_back();
+      pack_float_layer(d, out->layers.back(), skip_zero_inputs && after_relu(net, l), block_panels, nullptr, nullptr,
+                       nullptr, nullptr);
+    } else {
+      step.index = static_cast<std::uint32_t>(out->layers_i8.size());
+      out->layers_i8.emplace_back();
+      pack_int8_layer(d, out->layers_i8.back(), block_panels_i8);
     }
-    out->max_width_padded = std::max({out->max_width_padded, p.outputs_padded, pad_to_panel(p.inputs)});
+    out->steps.push_back(step);
+    out->max_width_padded = std::max({out->max_width_padded, pad_to_panel(d->outputs()), pad_to_panel(d->inputs())});
   }
 }
 
@@ -126,9 +153,10 @@ Status pack_networks(Model::Impl& m, const LoadOptions& options) {
     const fb::Network* net = m.network_by_role[role];
     if (!net) continue;
     auto packed = std::make_unique<PackedNetwork>();
-    // validate_model made every network all float32 or all int8.
-    if (net->layers()->Get(0)->weight()->dtype() == fb::DType_I8) {
-      pack_int8_network(net, packed.get(), m.kernels->block_panels_i8);
+    bool any_int8 = false;
+    for (const fb::Dense* d : *net->layers()) any_int8 = any_int8 || d->weight()->dtype() == fb::DType_I8;
+    if (any_int8) {
+      pack_int8_network(net, packed.get(), options.skip_zero_inputs, m.kernels->block_panels, m.kernels->block_panels_i8);
     } else {
       pack_float_network(net, packed.get(), options.skip_zero_inputs, m.kernels->block_panels);
     }

@@ -47,7 +47,8 @@ std::vector<double> float_network(const fb::Network* net, Span<const float> inpu
   return v;
 }
 
-// The format's int8 arithmetic, every float operation rounded to float32 in this order:
+// The format's int8 arithmetic, every float operation rounded to float32 in this order (float32
+// layers among the int8 ones take and give float activations):
 //   q   = clamp(rint(v * (1 / s_in)), qmin, qmax)          (round half to even)
 //   acc = sum_i q_i * w_oi                                  (exact in int32)
 //   out = float(acc) * (s_w[o] * s_in) + bias[o]            (a product, then a sum)
@@ -56,6 +57,18 @@ std::vector<float> int8_network(const fb::Network* net, Span<const float> input)
   for (std::size_t i = 0; i < input.size(); ++i)
     v[i] = (input[i] - net->input_mean()->Get(i)) / net->input_std()->Get(i);
   for (const fb::Dense* d : *net->layers()) {
+    if (d->weight()->dtype() == fb::DType_F32) {
+      // A float32 layer among int8 ones: float in, float out (summed in double, then rounded).
+      const float* w = d->weight()->f32()->data();
+      std::vector<float> next(d->outputs());
+      for (std::uint32_t o = 0; o < d->outputs(); ++o) {
+        double acc = d->bias()->Get(o);
+        for (std::uint32_t i = 0; i < d->inputs(); ++i) acc += double(w[std::size_t(o) * d->inputs() + i]) * v[i];
+        next[o] = activate_f32(static_cast<float>(acc), d->activation());
+      }
+      v = std::move(next);
+      continue;
+    }
     const fb::ActivationQuant* quant = d->input_quant();
     const float in_scale = quant->scale();
     const float inv_scale = 1.0f / in_scale;
@@ -95,7 +108,7 @@ Status reference_evaluate(const Model& model, NetworkRole role, Span<const float
                                                   std::to_string(info->inputs()) + " inputs and gives " +
                                                   std::to_string(info->outputs()) + " outputs");
   try {
-    if (info->layers.front().dtype == DType::I8) {
+    if (info->has_int8_layers()) {
       const std::vector<float> out = int8_network(net, input);
       std::copy(out.begin(), out.end(), output.begin());
     } else {

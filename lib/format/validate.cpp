@@ -243,9 +243,10 @@ Status check_network(const fb::Network* net, NetworkInfo* info) {
     } else if (layer.dtype == DType::I8) {
       return invalid(what, ": int8 weights need an input activation scale (input_quant)");
     }
-    if (l > 0 && layer.dtype != info->layers.front().dtype)
-      return invalid(what, ": weights are ", dtype_name(layer.dtype), " but layer 1 is ",
-                     dtype_name(info->layers.front().dtype), "; a network is all float32 or all int8");
+    // A float32 layer may sit among int8 ones, but it takes float activations: a scale there
+    // would mean an arithmetic no kernel implements.
+    if (layer.dtype == DType::F32 && layer.quantised_input)
+      return invalid(what, ": float32 weights take no input activation scale (input_quant)");
     info->parameter_bytes += layer.parameter_bytes;
     info->layers.push_back(layer);
   }

@@ -79,10 +79,19 @@ struct PackedDenseI8 {
   }
 };
 
+// One layer of a network with int8 layers: which list holds it, and where.
+struct PackedStep {
+  bool is_float = false;
+  std::uint32_t index = 0;
+};
+
 struct PackedNetwork {
   NetworkRole role = NetworkRole::Decompressor;
-  std::vector<PackedDense> layers;       // float networks
-  std::vector<PackedDenseI8> layers_i8;  // int8 networks (then input normalisation is not folded)
+  std::vector<PackedDense> layers;       // float layers
+  std::vector<PackedDenseI8> layers_i8;  // int8 layers (then no normalisation is folded)
+  // Networks with int8 layers: every layer in order. A float32 layer among them (typically the
+  // first, whose 8-bit input would cost the most accuracy) takes and gives float activations.
+  std::vector<PackedStep> steps;
   std::vector<float> input_mean, input_std;
   std::uint32_t inputs = 0;
   std::uint32_t outputs = 0;

@@ -163,12 +163,60 @@ TEST(Int8, BadInt8DataIsRefused) {
   t = s;
   t.networks[0].layers[1].weight.scales.pop_back();
   expect(t, "has 82 scales, expected 83");
-  // Mixed float and int8 layers in one network.
+  // A float32 layer among int8 ones takes float activations: an input scale there is refused.
   t = s;
   tools::LayerSpec& l = t.networks[0].layers[1];
   l.weight.dtype = tools::SpecDType::F32;
   l.weight.f32.assign(l.weight.i8.size(), 0.5f);
   l.weight.i8.clear();
   l.weight.scales.clear();
-  expect(t, "a network is all float32 or all int8");
+  expect(t, "decompressor layer 2: float32 weights take no input activation scale");
+  l.quantised_input = false;
+  ASSERT_TRUE(test::load_spec(t).ok());
+}
+
+// A float32 first layer before int8 ones (the trainer's default int8 export): every path computes
+// the reference's function. The float layer's sums round differently per path (FMA order, no FMA
+// on SSE), which can move an input of the next int8 layer by one step, so this is a tolerance
+// test, with most outputs still bit-identical.
+TEST(Int8, FloatFirstLayerBeforeInt8LayersMatchesTheReferenceOnEveryPath) {
+  const std::vector<std::vector<std::uint32_t>> shapes = {{512}, {37, 19}, {64, 64}};
+  for (std::size_t si = 0; si < shapes.size(); ++si) {
+    tools::ModelSpec spec = test::small_spec(71 + static_cast<unsigned>(si), 6, 5, shapes[si], 8);
+    const tools::LayerSpec first = spec.networks[0].layers[0];
+    quantise_spec(spec);
+    spec.networks[0].layers[0] = first;
+    for (KernelPath path : available_kernel_paths()) {
+      SCOPED_TRACE("shape " + std::to_string(si) + " on " + kernel_path_name(path));
+      LoadOptions o;
+      o.kernel_path = path;
+      auto m = test::load_spec(spec, o);
+      ASSERT_TRUE(m.ok()) << m.status().message();
+      const NetworkInfo* net = m->network(NetworkRole::Decompressor);
+      ASSERT_EQ(net->layers[0].dtype, DType::F32);
+      ASSERT_TRUE(net->has_int8_layers());
+      const std::size_t xs = m->feature_size(), zs = m->latent_size(), ys = m->pose_size();
+      std::mt19937 rng(5);
+      std::size_t equal = 0, total = 0;
+      for (std::size_t rows : {1u, 4u, 9u}) {
+        const std::vector<float> x = random_inputs(rng, rows * xs), z = random_inputs(rng, rows * zs);
+        Workspace ws(*m, 16);
+        std::vector<float> y(rows * ys), single(ys), ref(ys);
+        ASSERT_TRUE(decompress_batch(*m, rows, x, z, ws, y).ok());
+        for (std::size_t r = 0; r < rows; ++r) {
+          std::vector<float> in(x.begin() + static_cast<std::ptrdiff_t>(r * xs), x.begin() + static_cast<std::ptrdiff_t>((r + 1) * xs));
+          in.insert(in.end(), z.begin() + static_cast<std::ptrdiff_t>(r * zs), z.begin() + static_cast<std::ptrdiff_t>((r + 1) * zs));
+          ASSERT_TRUE(reference_evaluate(*m, NetworkRole::Decompressor, in, ref).ok());
+          ASSERT_TRUE(decompress(*m, Span<const float>(in.data(), xs), Span<const float>(in.data() + xs, zs), ws, single).ok());
+          for (std::size_t k = 0; k < ys; ++k) {
+            ASSERT_NEAR(single[k], ref[k], 0.02f * (1.0f + std::fabs(ref[k]))) << "row " << r << " output " << k;
+            ASSERT_NEAR(y[r * ys + k], ref[k], 0.02f * (1.0f + std::fabs(ref[k]))) << rows << " rows, row " << r;
+            equal += single[k] == ref[k];
+            ++total;
+          }
+        }
+      }
+      EXPECT_GE(equal * 10, total * 9) << equal << " of " << total << " outputs bit-identical";
+    }
+  }
 }

@@ -61,7 +61,34 @@ def test_ptq_emulation_is_close_to_float_and_matches_the_runtime(tmp_path, run_l
     assert out["max_joint_error_cm"] == 0.0 and out["weights_dtype"] == "int8"
 
 
-def test_qat_finetune_and_int8_export(tmp_path, run_lmm):
+def test_float_first_layer_and_bias_correction(tmp_path, run_lmm):
+    m = testmodel.random_model(joints=23, z_size=32, hidden=(512,), frames=400, seed=4, with_y=True)
+    net = m.network("decompressor")
+    inputs = np.concatenate([m.database.x.data, m.database.z.data], axis=1)
+    y_float = evaluate.evaluate_network(net, inputs)
+
+    def error(q):
+        return np.abs(quantise.emulate_network(q, inputs) - y_float).mean()
+
+    plain = quantise.quantise_network(net, inputs, bias_correction=False)
+    corrected = quantise.quantise_network(net, inputs)
+    mixed = quantise.quantise_network(net, inputs, float_first=True)
+    assert [l.weight.dtype for l in mixed.layers] == ["f32", "i8"] and mixed.layers[0].input_quant is None
+    assert error(corrected) < error(plain)
+    assert error(mixed) < error(corrected)
+    assert evaluate.weights_dtype(mixed) == "float32+int8" and evaluate.weights_dtype(plain) == "int8"
+    # The runtime agrees up to the float layer's rounding, which may move a next-layer input by one
+    # step (here 1 of 204,800, in one frame: each kernel path sums in its own order).
+    m8 = lmmfile.ModelFile(**{**m.__dict__, "networks": [mixed]})
+    m8.database.y = lmmfile.Tensor(quantise.emulate_network(mixed, inputs))
+    lmmfile.write(tmp_path / "m8.lmm", m8)
+    out = json.loads(run_lmm("compare", tmp_path / "m8.lmm", tmp_path / "m8.lmm", "--json").stdout)
+    assert out["weights_dtype"] == "float32+int8"
+    assert out["mean_joint_error_cm"] < 0.02
+
+
+@pytest.mark.parametrize("all_int8", [False, True])
+def test_qat_finetune_and_int8_export(tmp_path, run_lmm, all_int8):
     from lmm_train import data, database, fit, skeleton
     from lmm_train.cli import main
     db = database.build([str(data.data_dir() / "lafan1/walk4_subject1.bvh")], skeleton.SkeletonConfig(),
@@ -72,14 +99,15 @@ def test_qat_finetune_and_int8_export(tmp_path, run_lmm):
     t = fit.Trainer(db, cfg, tmp_path / "fit", log=lambda m: None)
     t.run()
     np.save(tmp_path / "fit" / "latent.npy", t.encode_all())
+    flag = ["--all-int8"] if all_int8 else []
     assert main(["finetune", str(tmp_path / "db.npz"), str(tmp_path / "fit"), "--out", str(tmp_path / "qat"),
-                 "--iterations", "40", "--x-dtype", "i8", "--z-dtype", "i4"]) == 0
+                 "--iterations", "40", "--x-dtype", "i8", "--z-dtype", "i4"] + flag) == 0
     assert main(["export", str(tmp_path / "db.npz"), str(tmp_path / "qat"), "--out", str(tmp_path / "out"),
                  "--x-dtype", "i8", "--z-dtype", "i4"]) == 0
     m = lmmfile.read(tmp_path / "out" / "model.lmm")
     dec = m.network("decompressor")
-    assert all(l.weight.dtype == "i8" for l in dec.layers)
-    assert "quantisation-aware" in dec.layers[0].input_quant.calibration
+    assert [l.weight.dtype for l in dec.layers] == (["i8", "i8"] if all_int8 else ["f32", "i8"])
+    assert "quantisation-aware" in dec.layers[-1].input_quant.calibration
     assert m.database.x.dtype == "i8" and m.database.z.dtype == "i4"
     py = evaluate.summary(m, lmmfile.read(tmp_path / "out" / "raw.lmm"))
     cpp = json.loads(run_lmm("compare", tmp_path / "out" / "model.lmm", tmp_path / "out" / "raw.lmm", "--json").stdout)

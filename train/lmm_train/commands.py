@@ -11,6 +11,10 @@ import numpy as np
 from .errors import UserError
 
 
+
+ALL_INT8_HELP = ("int8 for the first layer too (4x fewer bytes for its weights and the fastest kernels, but its "
+                 "8-bit input of features and latent is the largest int8 error: demo model 0.93 against 0.86 cm)")
+
 def _log(msg: str) -> None:
     print(msg, file=sys.stderr, flush=True)
 
@@ -83,7 +87,8 @@ def cmd_finetune(args) -> int:
     cfg = fit.FitConfig(**{**ck["config"], "iterations": args.iterations, "lr": args.lr, "checkpoint_every": 10 ** 9})
     trainer = fit.Trainer(db, cfg, Path(args.out), log=_log)
     trainer.resume(ck_path)
-    qat = quantise.QAT(trainer, percentile=args.calibration, x_dtype=args.x_dtype, z_dtype=args.z_dtype)
+    qat = quantise.QAT(trainer, percentile=args.calibration, x_dtype=args.x_dtype, z_dtype=args.z_dtype,
+                       float_first=not args.all_int8)
     trainer.optimizer = torch.optim.AdamW(trainer.decompressor.parameters(), lr=args.lr, amsgrad=True,
                                           weight_decay=cfg.weight_decay)
     trainer.scheduler = torch.optim.lr_scheduler.ExponentialLR(trainer.optimizer, gamma=cfg.lr_decay)
@@ -152,9 +157,9 @@ def cmd_quantise(args) -> int:
     rng = np.random.default_rng(0)
     rows = rng.choice(db.frames, size=min(db.frames, 50000), replace=False)
     calib = np.concatenate([db.x.dequantised()[rows], db.z.dequantised()[rows]], axis=1)
-    m.networks = [quantise.quantise_network(net, calib, percentile=args.calibration)] + \
+    m.networks = [quantise.quantise_network(net, calib, percentile=args.calibration, float_first=not args.all_int8)] + \
         [n for n in m.networks if n.role != "decompressor"]
-    m.metadata["weights"] = "int8 per-channel; " + m.networks[0].layers[0].input_quant.calibration
+    m.metadata["weights"] = quantise.weights_note(m.networks[0])
     n = lmmfile.write(args.out, m)
     _log(f"quantise: {args.out} ({n} bytes)")
     return 0
@@ -272,6 +277,7 @@ def add_verbs(sub) -> None:
     q.add_argument("--calibration", type=float, default=99.99, help="activation scale: this percentile of |input|")
     q.add_argument("--x-dtype", default="f32", choices=["f32", "f16", "i8"], help="train against x stored so")
     q.add_argument("--z-dtype", default="f32", choices=["f32", "f16", "i8", "i4"], help="train against z stored so")
+    q.add_argument("--all-int8", action="store_true", help=ALL_INT8_HELP)
     q.set_defaults(func=cmd_finetune)
 
     e = sub.add_parser("export", help="write model.lmm and raw.lmm",
@@ -282,11 +288,13 @@ def add_verbs(sub) -> None:
     e.add_argument("--with-compressor", action="store_true", help="also store the Compressor")
     e.add_argument("--no-raw", action="store_true", help="write model.lmm only (raw.lmm depends on the database alone)")
     e.add_argument("--int8", action="store_true", help="int8 weights (post-training quantisation, or the scales "
-                                                     "of a 'finetune' fit)")
+                                                     "of a 'finetune' fit); the first layer stays float32 unless "
+                                                     "--all-int8")
     e.add_argument("--compact", action="store_true",
                    help="int8 weights, int8 x and int8 z: with a latent of 24 ('fit --latent 24') the smallest file "
                         "that stays under 1.5 cm on the demo data (27.9x, 1.04 cm; see bench/results/rate_distortion.md)")
     e.add_argument("--calibration", type=float, default=99.99, help="PTQ activation scale: this percentile of |input|")
+    e.add_argument("--all-int8", action="store_true", help=ALL_INT8_HELP)
     e.add_argument("--x-dtype", default="f32", choices=["f32", "f16", "i8"], help="storage of x in the database")
     e.add_argument("--z-dtype", default="f32", choices=["f32", "f16", "i8", "i4"], help="storage of z in the database")
     e.set_defaults(func=cmd_export)
@@ -296,6 +304,7 @@ def add_verbs(sub) -> None:
     k.add_argument("model")
     k.add_argument("out")
     k.add_argument("--calibration", type=float, default=99.99, help="activation scale: this percentile of |input|")
+    k.add_argument("--all-int8", action="store_true", help=ALL_INT8_HELP)
     k.set_defaults(func=cmd_quantise)
 
     v = sub.add_parser("evaluate", help="error and bytes of a model against its raw database",

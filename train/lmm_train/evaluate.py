@@ -54,6 +54,12 @@ def pose_errors(y_pred: np.ndarray, y_true: np.ndarray, parents, chunk: int = 81
     return np.concatenate(pos_err), np.concatenate(rot_err)
 
 
+def weights_dtype(net: lmmfile.Network) -> str:
+    """"int8", or per layer joined by '+' when the layers differ ("float32+int8"), as `lmm compare`."""
+    names = [DTYPE_NAMES[l.weight.dtype] for l in net.layers]
+    return names[0] if len(set(names)) == 1 else "+".join(names)
+
+
 def _value_bytes(t: lmmfile.Tensor) -> float:
     return t.stored_bytes() / max(t.rows, 1)
 
@@ -94,5 +100,5 @@ def summary(model: lmmfile.ModelFile, raw: lmmfile.ModelFile, y_pred: np.ndarray
         "database_bytes": int(round(zx_row * frames)),
         "compression_ratio": float(raw_bytes / compressed),
         "x_dtype": DTYPE_NAMES[model.database.x.dtype], "z_dtype": DTYPE_NAMES[model.database.z.dtype],
-        "weights_dtype": DTYPE_NAMES[net.layers[0].weight.dtype],
+        "weights_dtype": weights_dtype(net),
     }

@@ -96,9 +96,13 @@ def rescale_hidden(net: lmmfile.Network, l: int, s: np.ndarray) -> lmmfile.Netwo
 
 
 def quantise_network(net: lmmfile.Network, calibration_inputs: np.ndarray, percentile: float = 99.99,
-                     scales: list | None = None, equalisation: np.ndarray | None = None) -> lmmfile.Network:
+                     scales: list | None = None, equalisation: np.ndarray | None = None,
+                     float_first: bool = False, bias_correction: bool = True) -> lmmfile.Network:
     """Post-training quantisation (or, with `scales` and `equalisation`, what a QAT run used; its
-    hidden layers are equalised already)."""
+    hidden layers are equalised already). `float_first` keeps layer 1 in float32: its input, the
+    features and latent, is where 8 bits cost the most (demo model: 0.93 -> 0.86 cm, float 0.82),
+    for 4 bytes instead of 1 per weight of its 59 x 512. PTQ then corrects each int8 layer's bias
+    by the mean error it makes on the calibration frames."""
     if equalisation is None and scales is None:
         equalisation = input_equalisation(net, calibration_inputs, percentile)
         net = equalise(net, equalisation)
@@ -110,6 +114,10 @@ def quantise_network(net: lmmfile.Network, calibration_inputs: np.ndarray, perce
     acts = float_layer_inputs(net, calibration_inputs) if scales is None else None
     layers = []
     for i, layer in enumerate(net.layers):
+        if float_first and i == 0:
+            layers.append(lmmfile.Dense(weight=lmmfile.Tensor(layer.weight.data.astype(np.float32)),
+                                        bias=layer.bias.astype(np.float32), activation=layer.activation))
+            continue
         signed = i == 0 or net.layers[i - 1].activation != "relu"
         if scales is None:
             s = calibrate_scale(acts[i], percentile, signed)
@@ -123,29 +131,74 @@ def quantise_network(net: lmmfile.Network, calibration_inputs: np.ndarray, perce
             activation=layer.activation,
             input_quant=lmmfile.ActivationQuant(scale=np.float32(s), qmin=-QMAX if signed else 0, qmax=QMAX,
                                                 calibration=how)))
-    return lmmfile.Network(role=net.role, layers=layers, input_mean=net.input_mean, input_std=net.input_std,
+    qnet = lmmfile.Network(role=net.role, layers=layers, input_mean=net.input_mean, input_std=net.input_std,
                            output_mean=net.output_mean, output_std=net.output_std)
+    if bias_correction and scales is None:
+        qnet = correct_biases(qnet, net, calibration_inputs)
+    return qnet
+
+
+def correct_biases(qnet: lmmfile.Network, fnet: lmmfile.Network, calibration_inputs: np.ndarray) -> lmmfile.Network:
+    """Layer by layer, subtracts from each int8 layer's bias the mean, over the calibration frames,
+    of its pre-activation error against the float network (given the quantised layers before it):
+    rounding weights and inputs biases each output, and that bias is the part a constant removes
+    (demo model: 0.95 -> 0.93 cm all int8)."""
+    f32 = np.float32
+    float_pre = []
+    v = ((calibration_inputs.astype(f32) - fnet.input_mean) / fnet.input_std).astype(f32)
+    for layer in fnet.layers:
+        pre = (v @ layer.weight.data.T + layer.bias).astype(f32)
+        float_pre.append(pre)
+        v = _activate(pre, layer.activation)
+    layers = list(qnet.layers)
+    v = ((calibration_inputs.astype(f32) - qnet.input_mean) / qnet.input_std).astype(f32)
+    for l, layer in enumerate(layers):
+        pre = _layer_pre_activation(layer, v)
+        if layer.weight.dtype == "i8":
+            bias = (layer.bias - (pre - float_pre[l]).mean(axis=0)).astype(f32)
+            layer = lmmfile.Dense(weight=layer.weight, bias=bias, activation=layer.activation, input_quant=layer.input_quant)
+            layers[l] = layer
+            pre = _layer_pre_activation(layer, v)
+        v = _activate(pre, layer.activation)
+    return lmmfile.Network(role=qnet.role, layers=layers, input_mean=qnet.input_mean, input_std=qnet.input_std,
+                           output_mean=qnet.output_mean, output_std=qnet.output_std)
+
+
+def _activate(v: np.ndarray, activation: str) -> np.ndarray:
+    f32 = np.float32
+    if activation == "relu":
+        return np.where(v > f32(0), v, f32(0)).astype(f32)
+    if activation == "elu":
+        return np.where(v > 0, v, (np.exp(np.minimum(v, 0)) - f32(1)).astype(f32)).astype(f32)
+    return v
+
+
+def _layer_pre_activation(layer: lmmfile.Dense, v: np.ndarray) -> np.ndarray:
+    """One layer of the runtime's arithmetic before its activation: a float32 layer in float, an
+    int8 one as the integer kernels compute it (bit for bit)."""
+    f32 = np.float32
+    if layer.weight.dtype == "f32":
+        return (v.astype(f32) @ layer.weight.data.astype(f32).T + layer.bias.astype(f32)).astype(f32)
+    qz = layer.input_quant
+    s_in = f32(qz.scale)
+    inv = f32(1.0) / s_in
+    q = np.clip(np.rint((v * inv).astype(f32)), f32(qz.qmin), f32(qz.qmax))
+    acc = q.astype(np.float64) @ layer.weight.data.astype(np.float64).T   # exact: integers < 2^53
+    combined = (layer.weight.scales.astype(f32) * s_in).astype(f32)
+    scaled = (acc.astype(f32) * combined).astype(f32)
+    return (scaled + layer.bias.astype(f32)).astype(f32)
 
 
 def emulate_network(net: lmmfile.Network, inputs: np.ndarray, chunk: int = 8192) -> np.ndarray:
-    """The runtime's int8 arithmetic, bit for bit (integer sums are exact in float64 here)."""
+    """The runtime's int8 arithmetic, bit for bit for int8 layers (integer sums are exact in float64
+    here); a float32 layer among them agrees to float rounding, which may move an input of the
+    next int8 layer by one step."""
     f32 = np.float32
     out = []
     for start in range(0, len(inputs), chunk):
         v = (inputs[start:start + chunk].astype(f32) - net.input_mean.astype(f32)) / net.input_std.astype(f32)
         for layer in net.layers:
-            qz = layer.input_quant
-            s_in = f32(qz.scale)
-            inv = f32(1.0) / s_in
-            q = np.clip(np.rint((v * inv).astype(f32)), f32(qz.qmin), f32(qz.qmax))
-            acc = q.astype(np.float64) @ layer.weight.data.astype(np.float64).T   # exact: integers < 2^53
-            combined = (layer.weight.scales.astype(f32) * s_in).astype(f32)
-            scaled = (acc.astype(f32) * combined).astype(f32)
-            v = (scaled + layer.bias.astype(f32)).astype(f32)
-            if layer.activation == "relu":
-                v = np.where(v > f32(0), v, f32(0)).astype(f32)
-            elif layer.activation == "elu":
-                v = np.where(v > 0, v, (np.exp(v) - f32(1)).astype(f32)).astype(f32)
+            v = _activate(_layer_pre_activation(layer, v), layer.activation)
         scaled = (v * net.output_std.astype(f32)).astype(f32)
         out.append((scaled + net.output_mean.astype(f32)).astype(f32))
     return np.concatenate(out)
@@ -183,11 +236,20 @@ def export_options(networks: list, db, z: np.ndarray, args) -> tuple:
         rows = rng.choice(db.frames, size=min(db.frames, 50000), replace=False)
         calib = np.concatenate([x_t.dequantised()[rows], z_t.dequantised()[rows]], axis=1)
         qat = getattr(args, "qat_state", None)
+        float_first = qat.get("float_first", False) if qat else not getattr(args, "all_int8", False)
         networks = [quantise_network(dec, calib, percentile=getattr(args, "calibration", 99.99),
                                      scales=qat["scales"] if qat else None,
-                                     equalisation=np.asarray(qat["equalisation"]) if qat else None)] + networks[1:]
-        notes["weights"] = "int8 per-channel; " + networks[0].layers[0].input_quant.calibration
+                                     equalisation=np.asarray(qat["equalisation"]) if qat else None,
+                                     float_first=float_first)] + networks[1:]
+        notes["weights"] = weights_note(networks[0])
     return networks, x_t, z_t, notes
+
+
+def weights_note(net: lmmfile.Network) -> str:
+    """For the file's metadata: which layers are int8 and how their input scales were chosen."""
+    kinds = ", ".join(f"layer {i + 1} {'int8' if l.weight.dtype == 'i8' else 'float32'}" for i, l in enumerate(net.layers))
+    calibrated = [l.input_quant.calibration for l in net.layers if l.input_quant is not None]
+    return f"int8 per-channel ({kinds}); " + (calibrated[0] if calibrated else "")
 
 
 # -- quantisation-aware fine-tuning ----------------------------------------------------------
@@ -198,7 +260,8 @@ class QAT:
     as export does), and optionally of the stored x and z. The Compressor is frozen, so the
     latents of the database do not move under the quantisation fitted to them."""
 
-    def __init__(self, trainer, percentile: float = 99.99, x_dtype: str = "f32", z_dtype: str = "f32"):
+    def __init__(self, trainer, percentile: float = 99.99, x_dtype: str = "f32", z_dtype: str = "f32",
+                 float_first: bool = False):
         import torch
         from . import export
         self.torch = torch
@@ -243,8 +306,9 @@ class QAT:
         if self.x_quant is not None:
             xq = torch.as_tensor(x_t.dequantised())
             trainer.X = xq  # the network sees the stored features
+        self.float_first = float_first
         trainer.qat_state = {"scales": self.scales, "equalisation": self.equalisation.tolist(), "percentile": percentile,
-                             "x_dtype": x_dtype, "z_dtype": z_dtype}
+                             "x_dtype": x_dtype, "z_dtype": z_dtype, "float_first": float_first}
 
     def _column_quant(self, t: lmmfile.Tensor):
         levels = 127 if t.dtype == "i8" else 7
@@ -261,12 +325,15 @@ class QAT:
         n = len(dec.layers)
         v = v / self.e  # the exported network's equalised input (see equalise)
         for i, layer in enumerate(dec.layers):
-            qmin = -QMAX if self.signed[i] else 0
-            v = torch.fake_quantize_per_tensor_affine(v, float(self.scales[i]), 0, qmin, QMAX)
             w = layer.weight * self.e if i == 0 else layer.weight
-            ws = (w.detach().abs().amax(dim=1) / QMAX).clamp_min(1e-12)
-            wq = torch.fake_quantize_per_channel_affine(w, ws, torch.zeros(w.shape[0], dtype=torch.int32), 0, -QMAX, QMAX)
-            v = torch.nn.functional.linear(v, wq, layer.bias)
+            if i == 0 and self.float_first:
+                v = torch.nn.functional.linear(v, w, layer.bias)
+            else:
+                qmin = -QMAX if self.signed[i] else 0
+                v = torch.fake_quantize_per_tensor_affine(v, float(self.scales[i]), 0, qmin, QMAX)
+                ws = (w.detach().abs().amax(dim=1) / QMAX).clamp_min(1e-12)
+                wq = torch.fake_quantize_per_channel_affine(w, ws, torch.zeros(w.shape[0], dtype=torch.int32), 0, -QMAX, QMAX)
+                v = torch.nn.functional.linear(v, wq, layer.bias)
             if i + 1 < n:
                 v = torch.relu(v)
         return v
