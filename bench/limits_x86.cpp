@@ -97,20 +97,23 @@ __attribute__((target("avx2,avx512f,avx512vl,avx512vnni"))) std::int32_t dot_pea
 }
 
 // Without VNNI: u8 x s8 pairs (maddubs, int16), pairs of int16 (madd with ones), add. Each
-// accumulator gets its own input register, re-dirtied every round, so the compiler cannot
-// compute one product and add it twelve (or six) times.
-#define LMM_ACC6(X) X(0) X(1) X(2) X(3) X(4) X(5)
-
+// product has its own (input, weight) pair of registers, the inputs re-dirtied every round, so
+// the compiler cannot compute one product and add it several times.
+// AVX2 has 16 registers: six accumulators with six inputs, two constants and temporaries spilled
+// an accumulator to the stack every round (measured 51 against 96 GMAC/s), so here three inputs
+// each meet two different weight constants: still six independent products per round.
 __attribute__((target("avx2"))) std::int32_t dot_peak_avx2_maddubs(std::int64_t iterations) {
-  const __m256i b = _mm256_set1_epi8(-2), ones = _mm256_set1_epi16(1);
-#define DECL(i) __m256i c##i = _mm256_set1_epi32(i), a##i = _mm256_set1_epi8(static_cast<char>(3 + i));
-  LMM_ACC6(DECL)
-#undef DECL
+  const __m256i b0 = _mm256_set1_epi8(-2), b1 = _mm256_set1_epi8(3), ones = _mm256_set1_epi16(1);
+  __m256i a0 = _mm256_set1_epi8(3), a1 = _mm256_set1_epi8(4), a2 = _mm256_set1_epi8(5);
+  __m256i c0 = _mm256_setzero_si256(), c1 = c0, c2 = c0, c3 = c0, c4 = c0, c5 = c0;
   for (std::int64_t k = 0; k < iterations; ++k) {
-#define STEP(i) c##i = _mm256_add_epi32(c##i, _mm256_madd_epi16(_mm256_maddubs_epi16(a##i, b), ones));
-    LMM_ACC6(STEP)
-#undef STEP
-    __asm__ volatile("" : "+x"(a0), "+x"(a1), "+x"(a2), "+x"(a3), "+x"(a4), "+x"(a5));
+    c0 = _mm256_add_epi32(c0, _mm256_madd_epi16(_mm256_maddubs_epi16(a0, b0), ones));
+    c1 = _mm256_add_epi32(c1, _mm256_madd_epi16(_mm256_maddubs_epi16(a0, b1), ones));
+    c2 = _mm256_add_epi32(c2, _mm256_madd_epi16(_mm256_maddubs_epi16(a1, b0), ones));
+    c3 = _mm256_add_epi32(c3, _mm256_madd_epi16(_mm256_maddubs_epi16(a1, b1), ones));
+    c4 = _mm256_add_epi32(c4, _mm256_madd_epi16(_mm256_maddubs_epi16(a2, b0), ones));
+    c5 = _mm256_add_epi32(c5, _mm256_madd_epi16(_mm256_maddubs_epi16(a2, b1), ones));
+    __asm__ volatile("" : "+x"(a0), "+x"(a1), "+x"(a2));
   }
   __m256i s = _mm256_add_epi32(_mm256_add_epi32(_mm256_add_epi32(c0, c1), _mm256_add_epi32(c2, c3)), _mm256_add_epi32(c4, c5));
   return _mm256_extract_epi32(s, 0) + _mm256_extract_epi32(s, 7);

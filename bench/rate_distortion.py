@@ -56,8 +56,8 @@ def timings(args, rows: list, out: Path) -> dict:
         prefix = "lmm_int8" if is_int8 else "lmm"
         json_path = out / f"rd_{r['name']}.json"
         cmd = [args.bench, "--model", r["model"] if not is_int8 else float_model, "--raw", args.raw,
-               f"--benchmark_filter=^{prefix}/{path}/(single|batch/256)$", "--benchmark_min_time=0.3",
-               "--benchmark_repetitions=3", "--benchmark_report_aggregates_only=true",
+               f"--benchmark_filter=^{prefix}/{path}/(single|batch/256)$", "--benchmark_min_time=0.5",
+               "--benchmark_repetitions=5", "--benchmark_report_aggregates_only=true", "--benchmark_enable_random_interleaving=true",
                f"--benchmark_out={json_path}", "--benchmark_out_format=json"]
         if is_int8:
             cmd[cmd.index("--raw"):cmd.index("--raw")] = ["--int8", r["model"]]

@@ -34,12 +34,26 @@ def run_bench(args, out: Path) -> dict:
     if args.quick:
         cmd += ["--quick", "--benchmark_min_time=0.05"]
     else:
-        cmd += ["--benchmark_min_time=0.5", "--benchmark_repetitions=5", "--benchmark_report_aggregates_only=true"]
+        # Repetitions interleaved in random order: drift of this shared machine's speed during the
+        # run then spreads over every case instead of favouring the ones that ran first.
+        # Every repetition goes into the JSON: the limits take their best (see cases).
+        cmd += ["--benchmark_min_time=0.5", "--benchmark_repetitions=5", "--benchmark_display_aggregates_only=true",
+                "--benchmark_enable_random_interleaving=true"]
     if args.filter:
         cmd += [f"--benchmark_filter={args.filter}"]
     print("running:", " ".join(cmd), file=sys.stderr, flush=True)
     subprocess.run(cmd, check=True, stdout=sys.stderr)
-    return json.loads(json_path.read_text())
+    bench = json.loads(json_path.read_text())
+    add_registration_order(bench, cmd, json_path)
+    return bench
+
+
+def add_registration_order(bench: dict, cmd: list, json_path: Path) -> None:
+    """Interleaved repetitions come out in random order: the table follows the suite's own."""
+    listed = subprocess.run([c for c in cmd if not c.startswith("--benchmark_out")] + ["--benchmark_list_tests=true"],
+                            check=True, capture_output=True, text=True).stdout.split()
+    bench["registration_order"] = listed
+    json_path.write_text(json.dumps(bench, indent=1))
 
 
 def run_memory(args, out: Path) -> dict:
@@ -51,20 +65,43 @@ def run_memory(args, out: Path) -> dict:
 
 
 def cases(bench: dict) -> dict:
-    """name -> {ns_per_pose, batch, macs, ...}; medians when there are repetitions."""
+    """name -> {ns_per_pose, batch, macs, ...}: the median of the repetitions for timed cases; for
+    the machine's limits (limit/...), the best repetition, since a limit is what the machine can
+    do and a slow repetition only measured a neighbour on this shared host."""
     out = {}
+    best_limit = {}
+    repeated = any(b.get("run_type") == "aggregate" for b in bench["benchmarks"])
     for b in bench["benchmarks"]:
-        if b.get("run_type") == "aggregate" and b.get("aggregate_name") != "median":
-            continue
-        name = b.get("run_name", b["name"]) if b.get("run_type") == "aggregate" else b["name"]
         if b.get("error_occurred"):
             continue
-        unit = {"ns": 1.0, "us": 1e3, "ms": 1e6, "s": 1e9}[b.get("time_unit", "ns")]
-        t = b["real_time"] * unit
-        batch = b.get("batch", 1.0) or 1.0
-        out[name] = {"ns_per_iteration": t, "batch": batch, "ns_per_pose": t / batch,
-                     "macs": b.get("macs_per_pose"), "counters": b}
+        run_name = b.get("run_name", b["name"])
+        if run_name.startswith("limit/"):
+            if b.get("run_type") == "aggregate":
+                if b.get("aggregate_name") == "median" and run_name not in out:
+                    out[run_name] = entry(b)  # a JSON with aggregates only; a repetition replaces it
+                continue
+            rate = b.get("macs_per_second") or b.get("bytes_per_second") or 0.0
+            if run_name in best_limit and best_limit[run_name] >= rate:
+                continue
+            best_limit[run_name] = rate
+            name = run_name
+        elif b.get("run_type") == "aggregate":
+            if b.get("aggregate_name") != "median":
+                continue
+            name = run_name
+        elif repeated:
+            continue  # repetitions: the median stands for them
+        else:
+            name = b["name"]
+        out[name] = entry(b)
     return out
+
+
+def entry(b: dict) -> dict:
+    unit = {"ns": 1.0, "us": 1e3, "ms": 1e6, "s": 1e9}[b.get("time_unit", "ns")]
+    t = b["real_time"] * unit
+    batch = b.get("batch", 1.0) or 1.0
+    return {"ns_per_iteration": t, "batch": batch, "ns_per_pose": t / batch, "macs": b.get("macs_per_pose"), "counters": b}
 
 
 def fmt(v, digits=0):
@@ -75,6 +112,8 @@ def fmt(v, digits=0):
 
 def report(bench: dict, mem: dict, args, out: Path) -> str:
     c = cases(bench)
+    order = {n: i for i, n in enumerate(bench.get("registration_order", []))}
+    c = dict(sorted(c.items(), key=lambda kv: order.get(kv[0], len(order))))
     ctx = bench["context"]
     fma = {k.split("/")[-1]: v["counters"]["macs_per_second"] for k, v in c.items() if k.startswith("limit/fma/")}
     dot = {k.split("/")[-1]: v["counters"]["macs_per_second"] for k, v in c.items() if k.startswith("limit/int8/")}
@@ -109,7 +148,9 @@ def report(bench: dict, mem: dict, args, out: Path) -> str:
     lines.append(f"- date: {ctx.get('date')}; build: {ctx.get('lmm_flags')}")
     lines.append(f"- kernel paths on this CPU: {ctx.get('kernel_paths')}")
     lines.append(f"- model: `{ctx.get('model')}`, raw: `{ctx.get('raw')}`")
-    lines.append("- times are medians of repetitions" if not args.quick else "- quick run: single repetitions, short")
+    lines.append("- times are medians of 5 repetitions, run in random interleaved order; limits are the best "
+                 "repetition. This is a shared 2-vCPU VM: the same case moves by 10-25% between runs, so compare "
+                 "within one run" if not args.quick else "- quick run: single repetitions, short")
     lines.append("")
     lines.append("## Latency (one core)\n")
     lines.append("ratio to raw lookup = this case / raw_lookup/random (what decompressing costs over reading y); "
@@ -197,12 +238,23 @@ def main() -> int:
     p.add_argument("--quick", action="store_true")
     p.add_argument("--filter")
     p.add_argument("--out", default=str(Path(__file__).resolve().parent / "results"))
+    p.add_argument("--from-results", action="store_true",
+                   help="rewrite the report from the JSON of the last run in --out instead of running")
     args = p.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     t = time.time()
-    bench = run_bench(args, out)
-    mem = run_memory(args, out)
+    if args.from_results:
+        json_path = out / ("bench_quick.json" if args.quick else "bench.json")
+        bench = json.loads(json_path.read_text())
+        if "registration_order" not in bench:
+            cmd = [args.bench, "--model", args.model, "--raw", args.raw] + (["--holden", args.holden] if args.holden else []) \
+                + (["--int8", args.int8] if args.int8 else [])
+            add_registration_order(bench, cmd, json_path)
+        mem = json.loads((out / "memory.json").read_text())
+    else:
+        bench = run_bench(args, out)
+        mem = run_memory(args, out)
     text = report(bench, mem, args, out)
     name = "report_quick.md" if args.quick else "report.md"
     (out / name).write_text(text)

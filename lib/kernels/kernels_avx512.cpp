@@ -1,8 +1,9 @@
 // AVX-512 kernels: float, and int8 with AVX-512BW (maddubs on |q| and sign-adjusted weights, so
 // no int16 pair can saturate); compiled with this instruction set's flags only.
 // 16 registers of outputs per block (256 floats): the 338-wide output layer takes two passes over
-// the hidden layer's non-zero inputs instead of three, over 1 KB contiguous rows; measured
-// 5.8-6.3 us per pose against 7.2-7.6 us with 8 on the demo model (12 and 24 were slower).
+// the hidden layer's non-zero inputs instead of three, over 1 KB contiguous rows. On the demo
+// model, six paired runs gave 5.5-7.4 us per pose against 5.7-7.6 us with 8 (won 4 of 6: within
+// this machine's noise); 12 and 24 were slower.
 #ifndef LMM_SINGLE_ACCUMULATORS
 #define LMM_SINGLE_ACCUMULATORS 16
 #endif

@@ -292,7 +292,7 @@ def add_verbs(sub) -> None:
                                                      "--all-int8")
     e.add_argument("--compact", action="store_true",
                    help="int8 weights, int8 x and int8 z: with a latent of 24 ('fit --latent 24') the smallest file "
-                        "that stays under 1.5 cm on the demo data (27.9x, 1.04 cm; see bench/results/rate_distortion.md)")
+                        "that stays under 1.5 cm on the demo data (27.7x, 0.96 cm; see bench/results/rate_distortion.md)")
     e.add_argument("--calibration", type=float, default=99.99, help="PTQ activation scale: this percentile of |input|")
     e.add_argument("--all-int8", action="store_true", help=ALL_INT8_HELP)
     e.add_argument("--x-dtype", default="f32", choices=["f32", "f16", "i8"], help="storage of x in the database")
