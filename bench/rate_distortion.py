@@ -45,16 +45,16 @@ def compare(args, model: Path) -> dict:
     return json.loads(r.stdout)
 
 
-def timings(args, rows: list, out: Path) -> dict:
+def timings(args, rows: list, work: Path) -> dict:
     """One benchmark process per model (the suite takes one float and one int8 model at a time),
-    run back to back on a quiet machine."""
+    run back to back on a quiet machine; each one's Google Benchmark JSON stays in the work folder."""
     result = {}
     float_model = next(r["model"] for r in rows if r["weights"] == "float32")
     for r in rows:
         is_int8 = r["weights"] != "float32"  # int8 rows with a float32 first layer run int8 cases too
         path = "avx512vnni" if is_int8 else "avx512"
         prefix = "lmm_int8" if is_int8 else "lmm"
-        json_path = out / f"rd_{r['name']}.json"
+        json_path = work / r["name"] / "bench.json"
         cmd = [args.bench, "--model", r["model"] if not is_int8 else float_model, "--raw", args.raw,
                f"--benchmark_filter=^{prefix}/{path}/(single|batch/256)$", "--benchmark_min_time=0.5",
                "--benchmark_repetitions=5", "--benchmark_report_aggregates_only=true", "--benchmark_enable_random_interleaving=true",
@@ -117,7 +117,7 @@ def main() -> int:
         model = export(args, float_fit, work / name, True, "i8", "i8")
         latent_rows.append({"name": name, "latent": int(n), "z": "i8", "weights": "int8 PTQ, layer 1 float32",
                             "model": str(model), **compare(args, model)})
-    times = {} if args.no_timing else timings(args, rows, out)
+    times = {} if args.no_timing else timings(args, rows, work)
     labels = {"f32": "float32", "f16": "float16", "i8": "int8", "i4": "int4"}
     lines = ["# Rate-distortion on the LaFAN1 demo data\n",
              f"Generated {time.strftime('%Y-%m-%d %H:%M:%S')} by `bench/rate_distortion.py`; errors by `lmm compare` "
