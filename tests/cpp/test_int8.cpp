@@ -55,6 +55,16 @@ std::vector<float> random_inputs(std::mt19937& rng, std::size_t n) {
   return v;
 }
 
+// Row r of the batch (x, z): the reference's output and a single-pose decompress of it.
+bool reference_and_single(const Model& m, const std::vector<float>& x, const std::vector<float>& z, std::size_t r,
+                          Workspace& ws, std::vector<float>& ref, std::vector<float>& single) {
+  const std::size_t xs = m.feature_size(), zs = m.latent_size();
+  std::vector<float> in(x.begin() + static_cast<std::ptrdiff_t>(r * xs), x.begin() + static_cast<std::ptrdiff_t>((r + 1) * xs));
+  in.insert(in.end(), z.begin() + static_cast<std::ptrdiff_t>(r * zs), z.begin() + static_cast<std::ptrdiff_t>((r + 1) * zs));
+  return reference_evaluate(m, NetworkRole::Decompressor, in, ref).ok() &&
+         decompress(m, Span<const float>(in.data(), xs), Span<const float>(in.data() + xs, zs), ws, single).ok();
+}
+
 }  // namespace
 
 TEST(Int8, EveryPathIsBitIdenticalToTheReference) {
@@ -78,10 +88,7 @@ TEST(Int8, EveryPathIsBitIdenticalToTheReference) {
           std::vector<float> y(rows * ys), single(ys), ref(ys);
           ASSERT_TRUE(decompress_batch(*m, rows, x, z, ws, y).ok());
           for (std::size_t r = 0; r < rows; ++r) {
-            std::vector<float> in(x.begin() + static_cast<std::ptrdiff_t>(r * xs), x.begin() + static_cast<std::ptrdiff_t>((r + 1) * xs));
-            in.insert(in.end(), z.begin() + static_cast<std::ptrdiff_t>(r * zs), z.begin() + static_cast<std::ptrdiff_t>((r + 1) * zs));
-            ASSERT_TRUE(reference_evaluate(*m, NetworkRole::Decompressor, in, ref).ok());
-            ASSERT_TRUE(decompress(*m, Span<const float>(in.data(), xs), Span<const float>(in.data() + xs, zs), ws, single).ok());
+            ASSERT_TRUE(reference_and_single(*m, x, z, r, ws, ref, single));
             for (std::size_t k = 0; k < ys; ++k) {
               ASSERT_EQ(single[k], ref[k]) << "row " << r << " output " << k;
               ASSERT_EQ(y[r * ys + k], ref[k]) << rows << " rows, row " << r << " output " << k;
@@ -204,10 +211,7 @@ TEST(Int8, FloatFirstLayerBeforeInt8LayersMatchesTheReferenceOnEveryPath) {
         std::vector<float> y(rows * ys), single(ys), ref(ys);
         ASSERT_TRUE(decompress_batch(*m, rows, x, z, ws, y).ok());
         for (std::size_t r = 0; r < rows; ++r) {
-          std::vector<float> in(x.begin() + static_cast<std::ptrdiff_t>(r * xs), x.begin() + static_cast<std::ptrdiff_t>((r + 1) * xs));
-          in.insert(in.end(), z.begin() + static_cast<std::ptrdiff_t>(r * zs), z.begin() + static_cast<std::ptrdiff_t>((r + 1) * zs));
-          ASSERT_TRUE(reference_evaluate(*m, NetworkRole::Decompressor, in, ref).ok());
-          ASSERT_TRUE(decompress(*m, Span<const float>(in.data(), xs), Span<const float>(in.data() + xs, zs), ws, single).ok());
+          ASSERT_TRUE(reference_and_single(*m, x, z, r, ws, ref, single));
           for (std::size_t k = 0; k < ys; ++k) {
             ASSERT_NEAR(single[k], ref[k], 0.02f * (1.0f + std::fabs(ref[k]))) << "row " << r << " output " << k;
             ASSERT_NEAR(y[r * ys + k], ref[k], 0.02f * (1.0f + std::fabs(ref[k]))) << rows << " rows, row " << r;
