@@ -83,7 +83,8 @@ Status check_workspace(Workspace& workspace, const detail::PackedNetwork& net) {
   return Status::success();
 }
 
-Result<const detail::PackedNetwork*> float_network(const Model& model, NetworkRole role) {
+// The packed network of `role` (float32, int8 or both kinds of layer), or MissingData.
+Result<const detail::PackedNetwork*> runnable_network(const Model& model, NetworkRole role) {
   const Model::Impl& m = model.impl();
   if (!m.network_by_role[static_cast<int>(role)])
     return bad(ErrorCode::MissingData, m.name + ": has no " + network_role_name(role));
@@ -207,7 +208,7 @@ Status decompress_batch(const Model& model, std::size_t rows, Span<const float> 
                         Workspace& workspace, Span<float> y) {
   const detail::WorkspaceAccess ws(workspace);
   const Model::Impl& m = model.impl();
-  auto net = float_network(model, NetworkRole::Decompressor);
+  auto net = runnable_network(model, NetworkRole::Decompressor);
   if (!net) return net.status();
   const std::size_t xs = m.x_layout.size, zs = m.z_size, ys = m.y_layout.size;
   Status st;
@@ -238,7 +239,7 @@ Status decompress_frame(const Model& model, std::uint32_t frame, Workspace& ws, 
 Status decompress_frames(const Model& model, Span<const std::uint32_t> frames, Workspace& workspace, Span<float> y) {
   const detail::WorkspaceAccess ws(workspace);
   const Model::Impl& m = model.impl();
-  auto net = float_network(model, NetworkRole::Decompressor);
+  auto net = runnable_network(model, NetworkRole::Decompressor);
   if (!net) return net.status();
   Status st;
   if (!(st = need_database(m, m.db_x, "features x"))) return st;
@@ -265,7 +266,7 @@ Status decompress_frames(const Model& model, Span<const std::uint32_t> frames, W
 Status evaluate_network(const Model& model, NetworkRole role, Span<const float> input, Workspace& workspace, Span<float> output) {
   const detail::WorkspaceAccess ws(workspace);
   const Model::Impl& m = model.impl();
-  auto net = float_network(model, role);
+  auto net = runnable_network(model, role);
   if (!net) return net.status();
   Status st;
   if (!(st = check_size(input, (*net)->inputs, "input"))) return st;
