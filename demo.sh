@@ -17,7 +17,7 @@ USAGE
 }
 
 DATA_ARGS=()
-OUT="$BUILD/demo"
+OUT="${BUILD:-build}/demo"
 ITER=40000
 DECAY=200
 BENCH=1
