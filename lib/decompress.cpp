@@ -125,6 +125,9 @@ void read_row(const detail::TensorView& t, std::uint32_t frame, float* dst) noex
 // buffer holding the outputs (row stride ws.width()).
 const float* run_network(const Model::Impl& m, const detail::PackedNetwork& net, std::size_t rows,
                          const detail::WorkspaceAccess& ws) noexcept {
+  const float* in = ws.input();
+  std::size_t in_stride = ws.input_stride();
+  float* out = ws.ping();
   if (net.int8()) {
     // The format's int8 arithmetic starts from the normalised input, in float32: (v - mean) / std.
     for (std::size_t r = 0; r < rows; ++r) {
@@ -132,37 +135,25 @@ const float* run_network(const Model::Impl& m, const detail::PackedNetwork& net,
       float* dst = ws.ping() + r * ws.width();
       for (std::uint32_t i = 0; i < net.inputs; ++i) dst[i] = (src[i] - net.input_mean[i]) / net.input_std[i];
     }
-    const float* in = ws.ping();
-    float* out = ws.pong();
-    for (const detail::PackedStep& step : net.steps) {
-      if (step.is_float) {
-        const detail::PackedDense& layer = net.layers[step.index];
-        if (rows == 1) {
-          m.kernels->dense_single(layer, in, out, ws.indices());
-        } else {
-          m.kernels->dense_batch(layer, in, ws.width(), out, ws.width(), rows);
-        }
-      } else {
-        const detail::PackedDenseI8& layer = net.layers_i8[step.index];
-        if (rows == 1) {
-          m.kernels->dense_i8_single(layer, in, out, ws.quantised());
-        } else {
-          m.kernels->dense_i8_batch(layer, in, ws.width(), out, ws.width(), rows, ws.quantised());
-        }
-      }
-      in = out;
-      out = (out == ws.ping()) ? ws.pong() : ws.ping();
-    }
-    return in;
+    in = ws.ping();
+    in_stride = ws.width();
+    out = ws.pong();
   }
-  const float* in = ws.input();
-  std::size_t in_stride = ws.input_stride();
-  float* out = ws.ping();
-  for (const detail::PackedDense& layer : net.layers) {
-    if (rows == 1) {
-      m.kernels->dense_single(layer, in, out, ws.indices());
+  for (const detail::PackedStep& step : net.steps) {
+    if (step.is_float) {
+      const detail::PackedDense& layer = net.layers[step.index];
+      if (rows == 1) {
+        m.kernels->dense_single(layer, in, out, ws.indices());
+      } else {
+        m.kernels->dense_batch(layer, in, in_stride, out, ws.width(), rows);
+      }
     } else {
-      m.kernels->dense_batch(layer, in, in_stride, out, ws.width(), rows);
+      const detail::PackedDenseI8& layer = net.layers_i8[step.index];
+      if (rows == 1) {
+        m.kernels->dense_i8_single(layer, in, out, ws.quantised());
+      } else {
+        m.kernels->dense_i8_batch(layer, in, in_stride, out, ws.width(), rows, ws.quantised());
+      }
     }
     in = out;
     in_stride = ws.width();

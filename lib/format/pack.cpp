@@ -72,6 +72,7 @@ void pack_float_network(const fb::Network* net, PackedNetwork* out, bool skip_ze
     pack_float_layer(net->layers()->Get(l), out->layers[l], skip_zero_inputs && after_relu(net, l), block_panels,
                      first ? in_mean : nullptr, first ? in_std : nullptr, last && fold_output ? out_mean : nullptr,
                      last && fold_output ? out_std : nullptr);
+    out->steps.push_back(PackedStep{true, static_cast<std::uint32_t>(l)});
     out->max_width_padded = std::max(out->max_width_padded, out->layers[l].outputs_padded);
   }
   if (!fold_output) {

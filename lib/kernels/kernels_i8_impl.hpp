@@ -28,7 +28,6 @@
 #define LMM_I8_BATCH_REGS 2
 #endif
 
-
 namespace lmm::detail {
 namespace {
 
@@ -45,7 +44,6 @@ inline std::uint8_t encode(int q, bool offset) noexcept {
 template <class Ops>
 inline void quantise_row(const PackedDenseI8& layer, const float* in, std::uint8_t* q) noexcept {
   using BF = xsimd::batch<float, typename Ops::Arch>;
-  using BI = xsimd::batch<std::int32_t, typename Ops::Arch>;
   constexpr std::uint32_t L = Ops::L;
   const bool offset = offset_inputs<Ops>(layer);
   const BF inv(layer.inverse_input_scale), lo(static_cast<float>(layer.qmin)), hi(static_cast<float>(layer.qmax));
@@ -61,7 +59,6 @@ inline void quantise_row(const PackedDenseI8& layer, const float* in, std::uint8
     q[i] = encode(static_cast<int>(c), offset);
   }
   for (; i < layer.inputs_padded; ++i) q[i] = encode(0, offset);
-  (void)sizeof(BI);
 }
 
 template <class Ops>

@@ -89,8 +89,8 @@ struct PackedNetwork {
   NetworkRole role = NetworkRole::Decompressor;
   std::vector<PackedDense> layers;       // float layers
   std::vector<PackedDenseI8> layers_i8;  // int8 layers (then no normalisation is folded)
-  // Networks with int8 layers: every layer in order. A float32 layer among them (typically the
-  // first, whose 8-bit input would cost the most accuracy) takes and gives float activations.
+  // Every layer in order. In a network with int8 layers, a float32 layer (typically the first,
+  // whose 8-bit input would cost the most accuracy) takes and gives float activations.
   std::vector<PackedStep> steps;
   std::vector<float> input_mean, input_std;
   std::uint32_t inputs = 0;

@@ -10,10 +10,8 @@ import numpy as np
 
 from .errors import UserError
 
-
-
 ALL_INT8_HELP = ("int8 for the first layer too (4x fewer bytes for its weights and the fastest kernels, but its "
-                 "8-bit input of features and latent is the largest int8 error: demo model 0.93 against 0.86 cm)")
+                 "8-bit input of features and latent is the largest int8 error: demo model 0.93 against 0.85 cm)")
 
 def _log(msg: str) -> None:
     print(msg, file=sys.stderr, flush=True)
@@ -154,9 +152,7 @@ def cmd_quantise(args) -> int:
     db = m.database
     if db is None or db.x is None or db.z is None:
         raise UserError(f"{args.model}: has no database x, z to calibrate on")
-    rng = np.random.default_rng(0)
-    rows = rng.choice(db.frames, size=min(db.frames, 50000), replace=False)
-    calib = np.concatenate([db.x.dequantised()[rows], db.z.dequantised()[rows]], axis=1)
+    calib = quantise.calibration_frames(db.x, db.z)
     m.networks = [quantise.quantise_network(net, calib, percentile=args.calibration, float_first=not args.all_int8)] + \
         [n for n in m.networks if n.role != "decompressor"]
     m.metadata["weights"] = quantise.weights_note(m.networks[0])

@@ -31,6 +31,13 @@ def calibrate_scale(values: np.ndarray, percentile: float, signed: bool) -> floa
     return max(top, 1e-8) / QMAX
 
 
+def calibration_frames(x: lmmfile.Tensor, z: lmmfile.Tensor, count: int = 50000) -> np.ndarray:
+    """What the runtime will see, on a fixed random subset of frames: the stored (dequantised) x
+    and z side by side."""
+    rows = np.random.default_rng(0).choice(x.rows, size=min(x.rows, count), replace=False)
+    return np.concatenate([x.dequantised()[rows], z.dequantised()[rows]], axis=1)
+
+
 def float_layer_inputs(net: lmmfile.Network, inputs: np.ndarray) -> list:
     """The input of every layer of a float network (layer 0: the normalised input)."""
     v = ((inputs.astype(np.float32) - net.input_mean) / net.input_std).astype(np.float32)
@@ -100,7 +107,7 @@ def quantise_network(net: lmmfile.Network, calibration_inputs: np.ndarray, perce
                      float_first: bool = False, bias_correction: bool = True) -> lmmfile.Network:
     """Post-training quantisation (or, with `scales` and `equalisation`, what a QAT run used; its
     hidden layers are equalised already). `float_first` keeps layer 1 in float32: its input, the
-    features and latent, is where 8 bits cost the most (demo model: 0.93 -> 0.86 cm, float 0.82),
+    features and latent, is where 8 bits cost the most (demo model: 0.93 -> 0.85 cm, float 0.82),
     for 4 bytes instead of 1 per weight of its 59 x 512. PTQ then corrects each int8 layer's bias
     by the mean error it makes on the calibration frames."""
     if equalisation is None and scales is None:
@@ -144,18 +151,14 @@ def correct_biases(qnet: lmmfile.Network, fnet: lmmfile.Network, calibration_inp
     rounding weights and inputs biases each output, and that bias is the part a constant removes
     (demo model: 0.95 -> 0.93 cm all int8)."""
     f32 = np.float32
-    float_pre = []
-    v = ((calibration_inputs.astype(f32) - fnet.input_mean) / fnet.input_std).astype(f32)
-    for layer in fnet.layers:
-        pre = (v @ layer.weight.data.T + layer.bias).astype(f32)
-        float_pre.append(pre)
-        v = _activate(pre, layer.activation)
+    float_inputs = float_layer_inputs(fnet, calibration_inputs)
     layers = list(qnet.layers)
     v = ((calibration_inputs.astype(f32) - qnet.input_mean) / qnet.input_std).astype(f32)
     for l, layer in enumerate(layers):
         pre = _layer_pre_activation(layer, v)
         if layer.weight.dtype == "i8":
-            bias = (layer.bias - (pre - float_pre[l]).mean(axis=0)).astype(f32)
+            float_pre = float_inputs[l] @ fnet.layers[l].weight.data.T + fnet.layers[l].bias
+            bias = (layer.bias - (pre - float_pre).mean(axis=0)).astype(f32)
             layer = lmmfile.Dense(weight=layer.weight, bias=bias, activation=layer.activation, input_quant=layer.input_quant)
             layers[l] = layer
             pre = _layer_pre_activation(layer, v)
@@ -232,9 +235,7 @@ def export_options(networks: list, db, z: np.ndarray, args) -> tuple:
     if args.int8:
         dec = networks[0]
         # Calibrate on what the runtime will see: the stored (dequantised) x and z.
-        rng = np.random.default_rng(0)
-        rows = rng.choice(db.frames, size=min(db.frames, 50000), replace=False)
-        calib = np.concatenate([x_t.dequantised()[rows], z_t.dequantised()[rows]], axis=1)
+        calib = calibration_frames(x_t, z_t)
         qat = getattr(args, "qat_state", None)
         float_first = qat.get("float_first", False) if qat else not getattr(args, "all_int8", False)
         networks = [quantise_network(dec, calib, percentile=getattr(args, "calibration", 99.99),
@@ -274,9 +275,7 @@ class QAT:
         net = export.networks_from_checkpoint(ck, z.shape[1])["decompressor"]
         db = trainer.db
         x_t, z_t = store(db.x, x_dtype), store(z, z_dtype)
-        rng = np.random.default_rng(0)
-        rows = rng.choice(db.frames, size=min(db.frames, 50000), replace=False)
-        calib = np.concatenate([x_t.dequantised()[rows], z_t.dequantised()[rows]], axis=1)
+        calib = calibration_frames(x_t, z_t)
         self.equalisation = input_equalisation(net, calib, percentile)
         net = equalise(net, self.equalisation)
         self.e = torch.as_tensor(self.equalisation)
