@@ -6,7 +6,7 @@ target_include_directories(lmm_writer SYSTEM PRIVATE ${LMM_GENERATED_DIR})
 target_link_libraries(lmm_writer PUBLIC lmm::lmm PRIVATE lmm_flatbuffers)
 lmm_warnings(lmm_writer)
 
-add_executable(lmm_tool lmm_main.cpp info.cpp compare.cpp decompress_bvh.cpp import_holden.cpp)
+add_executable(lmm_tool lmm_main.cpp info.cpp compare.cpp eval.cpp decompress_bvh.cpp import_holden.cpp)
 set_target_properties(lmm_tool PROPERTIES OUTPUT_NAME lmm)
 target_link_libraries(lmm_tool PRIVATE lmm::lmm lmm_writer)
 lmm_warnings(lmm_tool)

@@ -11,6 +11,7 @@ int command_verify(const std::vector<std::string>& args);
 int command_compare(const std::vector<std::string>& args);
 int command_decompress(const std::vector<std::string>& args);
 int command_import_holden(const std::vector<std::string>& args);
+int command_eval(const std::vector<std::string>& args);
 
 // True when args has "--help" or "-h".
 bool wants_help(const std::vector<std::string>& args);

@@ -140,9 +140,11 @@ int command_import_holden(const std::vector<std::string>& args) {
     std::fprintf(stderr, "lmm import-holden: %s: %zu unexpected bytes after the last layer\n", in.c_str(), r.size() - r.pos());
     return 1;
   }
-  // The reference stores std 0 for constant dimensions and divides by it only where non-zero.
+  // The reference stores std 0 for constant dimensions. An input of std 0 is constant, so any
+  // divisor gives the same (zero) normalised value: 1. An output of std 0 is always its mean,
+  // which the format says as it is (an output std of 0); 1 would emit the raw, untrained value.
   for (float& s : net.input_std) if (!(s > 0.0f)) s = 1.0f;
-  for (float& s : net.output_std) if (!(s > 0.0f)) s = 1.0f;
+  for (float& s : net.output_std) if (!(s >= 0.0f)) s = 0.0f;
 
   ModelSpec spec;
   spec.producer = "lmm import-holden " + in;

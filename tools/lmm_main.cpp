@@ -16,9 +16,11 @@ void usage(std::FILE* out) {
                "commands:\n"
                "  info FILE [--json]        networks, layers, dtypes, bytes, database, kernel path\n"
                "  verify FILE               exit 0 when FILE is a valid model, 1 with the reason otherwise\n"
-               "  compare MODEL RAW [--json]  decompress every frame and measure the error against RAW\n"
+               "  compare MODEL RAW [--json] [--worst N]  decompress every frame and measure the error\n"
+               "                            against RAW (per joint; with --worst, the worst frames and clips)\n"
                "  decompress MODEL --clip N --out FILE.bvh  write a clip's reconstructed motion as BVH\n"
                "  import-holden FILE.bin OUT.lmm  convert a reference-implementation decompressor\n"
+               "  eval MODEL IN.f32 OUT.f32 [--role R]  run one network on raw float32 rows\n"
                "\n"
                "LMM_ARCH=scalar|sse2|sse4.1|avx2|avx512|... forces a kernel path.\n"
                "Run 'lmm COMMAND --help' for a command's options.\n");
@@ -42,6 +44,7 @@ int main(int argc, char** argv) {
   if (command == "compare") return lmm::tools::command_compare(args);
   if (command == "decompress") return lmm::tools::command_decompress(args);
   if (command == "import-holden") return lmm::tools::command_import_holden(args);
+  if (command == "eval") return lmm::tools::command_eval(args);
   std::fprintf(stderr, "lmm: unknown command '%s'\n\n", command.c_str());
   usage(stderr);
   return 2;

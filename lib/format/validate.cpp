@@ -189,15 +189,18 @@ Status check_skeleton(const fb::Skeleton* s, Skeleton* out) {
   return Status::success();
 }
 
+// An input std divides, so it must be positive; an output std of 0 multiplies and means "always
+// the mean" (the reference's scale for constant outputs such as bone offsets).
 Status check_normalisation(const flatbuffers::Vector<float>* mean, const flatbuffers::Vector<float>* stdev,
-                           std::uint64_t n, const std::string& what) {
+                           std::uint64_t n, const std::string& what, bool zero_allowed) {
   if (length(mean) != n) return invalid(what, " mean has ", length(mean), " values, expected ", n);
   if (length(stdev) != n) return invalid(what, " std has ", length(stdev), " values, expected ", n);
   Status st = check_finite_vector(mean, what + " mean");
   if (!st) return st;
   for (flatbuffers::uoffset_t i = 0; i < n; ++i) {
     const float s = stdev->Get(i);
-    if (!(std::isfinite(s) && s > 0.0f)) return invalid(what, " std ", i, " is ", s, ", expected a positive finite number");
+    if (!(std::isfinite(s) && (s > 0.0f || (zero_allowed && s == 0.0f))))
+      return invalid(what, " std ", i, " is ", s, zero_allowed ? ", expected a finite number >= 0" : ", expected a positive finite number");
   }
   return Status::success();
 }
@@ -250,9 +253,9 @@ Status check_network(const fb::Network* net, NetworkInfo* info) {
     info->parameter_bytes += layer.parameter_bytes;
     info->layers.push_back(layer);
   }
-  Status st = check_normalisation(net->input_mean(), net->input_std(), info->inputs(), name + " input");
+  Status st = check_normalisation(net->input_mean(), net->input_std(), info->inputs(), name + " input", false);
   if (!st) return st;
-  st = check_normalisation(net->output_mean(), net->output_std(), info->outputs(), name + " output");
+  st = check_normalisation(net->output_mean(), net->output_std(), info->outputs(), name + " output", true);
   if (!st) return st;
   info->parameter_bytes += (length(net->input_mean()) + length(net->input_std()) + length(net->output_mean()) +
                             length(net->output_std())) * 4;

@@ -59,3 +59,50 @@ def test_truncated_reference_file_is_refused(tmp_path, run_lmm):
     cut.write_bytes((HOLDEN / "decompressor.bin").read_bytes()[:5000])
     r = run_lmm("import-holden", cut, tmp_path / "o.lmm", check=False)
     assert r.returncode == 1 and "truncated" in r.stderr and not (tmp_path / "o.lmm").exists()
+
+
+def reference_evaluate(means, layers, x):
+    """The reference implementation's arithmetic, in float64 from the raw .bin: normalise the input
+    (dividing only where the std is non-zero, as the reference does), x @ W + b per layer (W is
+    input-major) with ReLU between layers, then output * std + mean (std 0: always the mean)."""
+    in_mean, in_std, out_mean, out_std = (m.astype(np.float64) for m in means)
+    v = x.astype(np.float64) - in_mean
+    v = np.divide(v, in_std, out=v, where=in_std != 0)
+    for i, (w, b) in enumerate(layers):
+        v = v @ w.astype(np.float64) + b
+        if i + 1 < len(layers):
+            v = np.maximum(v, 0.0)
+    return v * out_std + out_mean
+
+
+@pytest.mark.parametrize("name", ["decompressor", "stepper", "projector"])
+def test_imported_network_evaluates_as_the_reference(tmp_path, run_lmm, name):
+    """The runtime, run through `lmm eval` on the imported model, computes what the reference
+    computes from its own file, on random rows and on rows near the input mean. Outputs of std 0
+    (the decompressor's 331, 333, 335) are exactly their mean: import-holden used to store std 1
+    there, which gave the untrained raw network output instead."""
+    src = HOLDEN / f"{name}.bin"
+    model = tmp_path / f"{name}.lmm"
+    run_lmm("import-holden", src, model)
+    means, layers = read_bin(src)
+    in_mean, in_std, out_mean, out_std = means
+    scale = np.where(in_std > 0, in_std, 1.0)
+    rng = np.random.default_rng(1234)
+    # Plausible inputs: the file's own normalisation says where the data lies.
+    rows = np.concatenate([in_mean + scale * rng.normal(size=(64, len(in_mean))),
+                           in_mean + 0.05 * scale * rng.normal(size=(16, len(in_mean)))]).astype("<f4")
+    inp, out = tmp_path / "in.f32", tmp_path / "out.f32"
+    rows.tofile(inp)
+    r = run_lmm("eval", model, inp, out, "--role", name)
+    assert f"eval: {len(rows)} rows" in r.stderr
+    got = np.fromfile(out, "<f4").reshape(len(rows), -1)
+    want = reference_evaluate(means, layers, rows)
+    assert got.shape == want.shape == (len(rows), len(out_mean))
+    # float32 runtime against float64: 1e-4 absolute, or relative where |value| > 1.
+    err = np.abs(got - want) / np.maximum(1.0, np.abs(want))
+    assert err.max() < 1e-4, f"worst {err.max():.3g} at {np.unravel_index(err.argmax(), err.shape)}"
+    zero = np.flatnonzero(out_std == 0)
+    if name == "decompressor":
+        assert list(zero) == [331, 333, 335]
+    for c in zero:
+        assert np.all(got[:, c] == out_mean[c]), f"output {c} (std 0) is not its mean {out_mean[c]}"

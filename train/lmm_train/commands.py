@@ -54,7 +54,9 @@ def cmd_fit(args) -> int:
                         lr_decay=args.lr_decay, decay_every=args.decay_every, latent=args.latent,
                         compressor_hidden=_widths(args.compressor), decompressor_hidden=_widths(args.decompressor),
                         fk_loss=not args.no_fk, seed=args.seed, threads=args.threads,
-                        checkpoint_every=args.checkpoint_every)
+                        checkpoint_every=args.checkpoint_every, contact_weight=args.contact_weight,
+                        rotation_loss=args.rotation_loss, fk_root=args.fk_root, output_norm=args.output_norm,
+                        matcher_x=args.matcher_x, cross_clips=args.cross_clips)
     if cfg.iterations <= 0 or cfg.batch <= 0 or cfg.latent <= 0:
         raise UserError("--iterations, --batch and --latent must be positive")
     trainer = fit.Trainer(db, cfg, Path(args.out), log=_log)
@@ -167,14 +169,32 @@ def cmd_evaluate(args) -> int:
     from . import evaluate, lmmfile
     model = lmmfile.read(args.model)
     raw = lmmfile.read(args.raw)
+    if args.worst < 0:
+        raise UserError(f"--worst {args.worst}: expected a number of frames >= 0")
     t = time.time()
-    s = evaluate.summary(model, raw)
+    s = evaluate.summary(model, raw, worst=args.worst, sliding=args.sliding)
     s["seconds"] = round(time.time() - t, 2)
     if args.json:
         print(json.dumps(s))
     else:
         for k, v in s.items():
+            if isinstance(v, list):
+                continue
             print(f"{k:28s} {v:.4f}" if isinstance(v, float) else f"{k:28s} {v}")
+        print(f"\n{'joint':16s} {'mean cm':>8s} {'p99 cm':>8s} {'max cm':>8s} {'mean deg':>9s} {'p99 deg':>8s}")
+        for r in s["per_joint"]:
+            print(f"{r['joint']:16s} {r['mean_cm']:8.3f} {r['p99_cm']:8.3f} {r['max_cm']:8.3f} {r['mean_deg']:9.3f} {r['p99_deg']:8.3f}")
+        if args.worst:
+            print(f"\nworst {args.worst} frames:")
+            for r in s["worst_frames"]:
+                print(f"  {r['error_cm']:8.2f} cm  {r['clip']} frame {r['frame']}  {r['joint']}")
+            print("\nper clip (max / p99.9 cm):")
+            for r in s["per_clip"]:
+                print(f"  {r['max_cm']:8.2f} {r['p999_cm']:8.2f}  {r['clip']} ({r['frames']} frames)")
+    if args.joints_figure:
+        from . import plots
+        plots.joint_errors(s["per_joint"], args.joints_figure, title=f"{Path(args.model).name}: error per joint")
+        _log(f"evaluate: per-joint figure -> {args.joints_figure}")
     if args.figure:
         from . import plots
         y_true = raw.database.y.dequantised()
@@ -255,6 +275,22 @@ def add_verbs(sub) -> None:
     f.add_argument("--compressor", default="512,512,512", help="hidden widths (default 512,512,512)")
     f.add_argument("--decompressor", default="512", help="hidden widths (default 512)")
     f.add_argument("--no-fk", action="store_true", help="turn off the forward-kinematics loss terms")
+    f.add_argument("--contact-weight", type=float, default=1.0, help="weight of the contacts' loss (default 1.0; "
+                   "the reference 2.0)")
+    f.add_argument("--rotation-loss", default="xy", choices=["xy", "full"],
+                   help="character-space rotation loss on the two stored columns (default) or, as the reference, "
+                        "on whole 3x3 matrices")
+    f.add_argument("--fk-root", default="predicted", choices=["predicted", "data"],
+                   help="forward kinematics of the loss from the predicted root motion (default) or, as the "
+                        "reference, from the data's")
+    f.add_argument("--output-norm", default="group", choices=["group", "dim"],
+                   help="decompressor output scale: one per kind of value, floored at 1e-3 (default), or, as "
+                        "the reference, one per value with none for constants (bone offsets come out exact)")
+    f.add_argument("--matcher-x", action="store_true",
+                   help="normalise x as the matcher does (per-segment std divided by the feature weights), "
+                        "as the reference's decompressor input")
+    f.add_argument("--cross-clips", action="store_true",
+                   help="let batch windows span two clips (the reference's sampling; default: inside one clip)")
     f.add_argument("--seed", type=int, default=1234)
     f.add_argument("--threads", type=int, default=1, help="torch threads (default 1: fastest at batch 32)")
     f.add_argument("--checkpoint-every", type=int, default=5000)
@@ -309,6 +345,11 @@ def add_verbs(sub) -> None:
     v.add_argument("raw")
     v.add_argument("--json", action="store_true", help="print one JSON object")
     v.add_argument("--figure", help="also write a PNG of original vs reconstructed skeletons")
+    v.add_argument("--joints-figure", help="also write a bar plot (PNG) of each joint's position and rotation error")
+    v.add_argument("--worst", type=int, default=0,
+                   help="list the N worst frames (clip, frame, joint, error) and each clip's max and p99.9 (default 0)")
+    v.add_argument("--sliding", action="store_true",
+                   help="also measure foot sliding: the toes' speed (cm/s) while the data says they are in contact")
     v.set_defaults(func=cmd_evaluate)
 
     p = sub.add_parser("plot", help="loss-curve PNG of a fit", description="Plot a fit's loss.csv.")

@@ -1,7 +1,10 @@
 """BVH files -> the matching database: per frame the feature vector x and the pose vector y, with
 clip boundaries, contacts and normalisation. Follows the reference implementation's
-generate_database.py (simulation bone from the hips projected on the ground, central-difference
-velocities, trajectory features 20/40/60 frames ahead at 60 Hz), generalised to any skeleton."""
+generate_database.py (central-difference velocities, toe-speed contacts, trajectory features
+20/40/60 frames ahead at 60 Hz), generalised to any skeleton, with one deliberate difference in
+the simulation bone: the reference places it under Spine2 and turns it with the hips' forward
+axis; lmm places it under the hips (a role every skeleton has) and turns it with a facing that
+stays defined when the pelvis lies on its side or faces the floor (see simulation_bone)."""
 from __future__ import annotations
 
 import math
@@ -150,30 +153,97 @@ def subtree(parents, root: int) -> list:
     return keep
 
 
-def tpose_trim(gpos: np.ndarray, parents, roles: dict, fps: float, margin_s: float = 1.0) -> tuple:
-    """Frames [start, end) left after removing the T-poses LaFAN1-style takes start and end with.
-    A T-pose frame has the hands almost as far apart as the arm chains are long."""
-    if "left_hand" not in roles or "right_hand" not in roles:
-        return 0, len(gpos)
-    lh, rh = roles["left_hand"], roles["right_hand"]
-    # length of the chain hand -> common ancestor -> hand, measured on frame 0
+def _arm_chains(parents, roles: dict) -> tuple:
+    """(left chain, right chain, their common ancestor): the joints from each hand up to, not
+    including, the joint where the two arms meet (LaFAN1: Spine2)."""
     def ancestors(j):
         out = []
         while j >= 0:
             out.append(j)
             j = parents[j]
         return out
-    al, ar = ancestors(lh), ancestors(rh)
+    al, ar = ancestors(roles["left_hand"]), ancestors(roles["right_hand"])
     common = next(j for j in al if j in ar)
-    span = 0.0
-    for chain in (al, ar):
-        for j in chain[:chain.index(common)]:
-            span += np.linalg.norm(gpos[0, j] - gpos[0, parents[j]])
-    dist = np.linalg.norm(gpos[:, lh] - gpos[:, rh], axis=-1)
-    tpose = dist > 0.78 * span   # LaFAN1's T-pose reaches 0.81 of the chain; walking stays below 0.4
+    return al[:al.index(common)], ar[:ar.index(common)], common
+
+
+def _path_up(parents, joint: int, ancestor: int) -> list:
+    """The joints from `joint` up to, not including, `ancestor` (all the way up if it is none)."""
+    out = []
+    while joint >= 0 and joint != ancestor:
+        out.append(joint)
+        joint = parents[joint]
+    return out
+
+
+def _arm_measures(gpos: np.ndarray, parents, roles: dict, fps: float) -> tuple:
+    """Per frame, in units of the arm chains' span: how far apart the hands are, how far their
+    heights differ, how far above the joint where the arms meet they are; and the faster hand's
+    speed (m/s, averaged over 0.2 s). None when there are no hands."""
+    if "left_hand" not in roles or "right_hand" not in roles or len(gpos) < 3:
+        return None
+    cl, cr, common = _arm_chains(parents, roles)
+    span = sum(float(np.linalg.norm(gpos[0, j] - gpos[0, parents[j]])) for j in cl + cr)
+    if span <= 1e-6:
+        return None
+    lh, rh = roles["left_hand"], roles["right_hand"]
+    apart = np.linalg.norm(gpos[:, lh] - gpos[:, rh], axis=-1) / span
+    level = np.abs(gpos[:, lh, 1] - gpos[:, rh, 1]) / span
+    height = (0.5 * (gpos[:, lh, 1] + gpos[:, rh, 1]) - gpos[:, common, 1]) / span
+    speed = np.linalg.norm(central_difference(gpos[:, [lh, rh]], fps), axis=-1).max(axis=-1)
+    return apart, level, height, smooth(speed, 0.1 * fps)
+
+
+def tpose_frames(gpos: np.ndarray, parents, roles: dict, fps: float) -> np.ndarray:
+    """Per frame, whether the character is in a T-pose: both arms out to the side (hands at least
+    0.65 of the arm chains' span apart), level (the hands within 0.15 span of each other's height
+    and above the joint the arms meet at, where a walk's hands hang 0.2 span below it), and held
+    (standing, strictly level, the hands slower than 0.5 m/s over a 0.2 s average, for at least
+    half a second) unless the take starts or ends in the pose (some LaFAN1 takes stop while the
+    arms are still rising). No one test alone is safe: LaFAN1's T-poses span 0.74-0.82 of the
+    chain, but arms spread in action reach 0.79 too, while moving or lying on the floor."""
     n = len(gpos)
+    m = _arm_measures(gpos, parents, roles, fps)
+    if m is None:
+        return np.zeros(n, bool)
+    apart, level, height, speed = m
+    arms = (apart > 0.65) & (level < 0.15) & (height > 0.0)
+    # Held mid-take, a T-pose is also standing (the arms' meeting joint well above the hips: not
+    # LaFAN1's arms spread on the floor in fallAndGetUp) and strictly level (held T-poses stay
+    # within 0.08; a balance on obstacles3 holds its arms out 0.13-0.19 off level).
+    hips, common = roles["hips"], _arm_chains(parents, roles)[2]
+    torso = sum(float(np.linalg.norm(gpos[0, j] - gpos[0, parents[j]])) for j in _path_up(parents, common, hips))
+    upright = gpos[:, common, 1] - gpos[:, hips, 1] > 0.5 * torso
+    still = arms & (level < 0.1) & upright & (speed < 0.5)
+    out = np.zeros(n, bool)
+    hold = max(1, int(round(0.5 * fps)))
+    for flags, edge_ok in ((still, False), (arms, True)):
+        f = 0
+        while f < n:
+            if not flags[f]:
+                f += 1
+                continue
+            g = f
+            while g < n and flags[g]:
+                g += 1
+            if (g - f >= hold and not edge_ok) or (edge_ok and (f == 0 or g == n)):
+                out[f:g] = True
+            f = g
+    return out
+
+
+def tpose_trim(gpos: np.ndarray, parents, roles: dict, fps: float, margin_s: float = 0.25) -> tuple:
+    """Frames [start, end) left after removing the T-poses that LaFAN1-style takes start and end
+    with (tpose_frames), the frames after (before) each while the actor lowers (raises) the arms
+    (hands still more than half the span apart; a walk's are 0.3-0.4 apart), and `margin_s`
+    more. A T-pose block counts when it starts (ends) within 2 s of the clip's edge. A fixed
+    second of margin, as before, trimmed the last steps of the walk into the closing T-pose."""
+    n = len(gpos)
+    tpose = tpose_frames(gpos, parents, roles, fps)
+    m = _arm_measures(gpos, parents, roles, fps)
+    spread = m[0] > 0.5 if m is not None else np.zeros(n, bool)
     margin = int(round(margin_s * fps))
-    limit = int(round(2.0 * fps))  # a T-pose block starts (ends) within 2 s of the clip's edge
+    limit = int(round(2.0 * fps))
 
     def run_length(flags):
         hits = np.nonzero(flags)[0]
@@ -185,12 +255,20 @@ def tpose_trim(gpos: np.ndarray, parents, roles: dict, fps: float, margin_s: flo
                 end, gap = f, 0
             else:
                 gap += 1
-                if gap > 5:
+                if gap > int(round(0.2 * fps)):
                     break
         return end + 1
 
+    def lowering(start, flags):  # frames from `start` on while the arms are still out
+        f = start
+        while f < len(flags) and flags[f]:
+            f += 1
+        return f
+
     head = run_length(tpose[: n // 4])
     tail = run_length(tpose[::-1][: n // 4])
+    head = lowering(head, spread) if head else 0
+    tail = lowering(tail, spread[::-1]) if tail else 0
     start = min(head + margin, n // 4) if head else 0
     end = max(n - tail - margin, n - n // 4) if tail else n
     return start, end
@@ -211,19 +289,22 @@ def _reflection(src: np.ndarray, dst: np.ndarray, lateral: np.ndarray) -> np.nda
     """An orthogonal map S with det -1 that best takes the rows of src to those of dst (exact when
     the rows are mirror images). With fewer than two independent rows it is one of a family
     (see _reflection_family); this returns its first member."""
-    return _reflection_family(src, dst, lateral)[0]
+    return _reflection_family(src, dst, lateral)[0][0]
 
 
-def _reflection_family(src: np.ndarray, dst: np.ndarray, lateral: np.ndarray) -> list:
+def _reflection_family(src: np.ndarray, dst: np.ndarray, lateral: np.ndarray) -> tuple:
+    """(axis-aligned candidates, the free family): the reflections taking the rows of src to those
+    of dst. Two independent rows fix one ((family, None)); one row leaves a turn about it free
+    ((quarter turns about the bone, ("bone", base, v))); none leaves any ((half turns, ("any",)))."""
     norms = np.linalg.norm(src, axis=-1)
     src, dst = src[norms > 1e-9], dst[norms > 1e-9]
     if len(src) >= 2 and np.linalg.matrix_rank(src, tol=1e-6 * np.abs(src).max()) >= 2:
         u, _, vt = np.linalg.svd(dst.T @ src)
         d = np.diag([1.0, 1.0, -1.0 if np.linalg.det(u @ vt) > 0 else 1.0])
-        return [u @ d @ vt]
+        return [u @ d @ vt], None
     if len(src) == 0:
         base = _householder(lateral)
-        return [base @ h for h in _HALF_TURNS]
+        return [base @ h for h in _HALF_TURNS], ("any",)
     v, w = src[0] / np.linalg.norm(src[0]), dst[0] / np.linalg.norm(dst[0])
     if np.linalg.norm(v - w) > 1e-3:
         base = _householder(v - w)  # takes v to w
@@ -232,12 +313,28 @@ def _reflection_family(src: np.ndarray, dst: np.ndarray, lateral: np.ndarray) ->
         if np.linalg.norm(n) < 1e-6:
             n = np.cross(v, [0.0, 1.0, 0.0] if abs(v[1]) < 0.9 else [1.0, 0.0, 0.0])
         base = _householder(n)
-    # Every quarter turn about the bone keeps the bone where it was: rigs differ in which one is
-    # the mirror image, so the motion decides (mirror_reflections).
-    return [base @ _about(v, a) for a in (0.0, np.pi / 2, np.pi, 3 * np.pi / 2)]
+    # Every turn about the bone keeps the bone where it was: rigs differ in which one is the
+    # mirror image, so the motion decides (mirror_reflections).
+    return [base @ _about(v, a) for a in (0.0, np.pi / 2, np.pi, 3 * np.pi / 2)], ("bone", base, v)
 
 
 _HALF_TURNS = [np.eye(3), np.diag([1.0, -1.0, -1.0]), np.diag([-1.0, 1.0, -1.0]), np.diag([-1.0, -1.0, 1.0])]
+
+
+def _signed_permutations() -> list:
+    """The 24 signed permutation matrices with det -1: every reflection that maps the coordinate
+    axes onto coordinate axes (the mirrors a rig built on axis-aligned frames can need)."""
+    out = []
+    for perm in ((0, 1, 2), (0, 2, 1), (1, 0, 2), (1, 2, 0), (2, 0, 1), (2, 1, 0)):
+        for signs in np.ndindex(2, 2, 2):
+            m = np.zeros((3, 3))
+            m[range(3), perm] = [1.0 - 2.0 * v for v in signs]
+            if np.linalg.det(m) < 0:
+                out.append(m)
+    return out
+
+
+_AXIS_REFLECTIONS = _signed_permutations()
 
 
 def _mean_angle(a: np.ndarray, b: np.ndarray) -> float:
@@ -246,18 +343,38 @@ def _mean_angle(a: np.ndarray, b: np.ndarray) -> float:
     return float(np.mean(np.arccos(np.clip(c, -1.0, 1.0))))
 
 
+def _nearest_in_family(family: tuple, target: np.ndarray, central: bool) -> np.ndarray:
+    """The member S of the free family closest to `target` (maximising tr(S^T target))."""
+    if family[0] == "bone":
+        _, base, v = family
+        c = base.T @ target  # tr((base R)^T target) = tr(R^T c), R a turn by theta about v
+        k = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+        theta = np.arctan2(float(np.sum(k * c)), float(np.trace(c)) - float(v @ c @ v))
+        return base @ _about(v, theta)
+    if central:  # a central joint's reflection is its own inverse: a plane's (I - 2nn^T) or -I
+        _, vecs = np.linalg.eigh(0.5 * (target + target.T))
+        n = vecs[:, 0]
+        plane = np.eye(3) - 2.0 * np.outer(n, n)
+        return plane if np.trace(plane.T @ target) >= -np.trace(target) else -np.eye(3)
+    u, _, vt = np.linalg.svd(target)
+    d = np.diag([1.0, 1.0, -1.0 if np.linalg.det(u @ vt) > 0 else 1.0])
+    return u @ d @ vt
+
+
 def mirror_reflections(parents, mirror: np.ndarray, offsets: np.ndarray, end_sites: dict, lateral: np.ndarray,
                        lrot: np.ndarray | None = None) -> np.ndarray:
     """Per joint k, the reflection S_k taking offsets in the frame of k's counterpart to offsets in
     k's frame (from the rest offsets of their children), so that G'_m(k) = M G_k S_k mirrors the
     animation exactly in position whatever each joint's local axis convention is.
 
-    Where the offsets leave S_k open (one child: any turn about the bone also fits; a leaf:
-    anything), the quarter turn is chosen from the motion `lrot`: the one that makes the mirrored
-    joint's local rotations closest to the original joint's. A mirrored walk uses the same joint
-    ranges as the original, and the wrong half turn puts the mirrored rotations about 180 degrees
-    away (as Bandai-Namco's skeleton, whose rest pose twists between the legs and the chest,
-    showed when the first choice was always taken)."""
+    Where the offsets leave S_k open (one child: any turn about the bone also fits; a leaf without
+    an end site, as Bandai-Namco's Head: any reflection), the motion `lrot` chooses among the
+    members nearest to the reflections a rig's frames can ask for: the axis-aligned ones (each
+    signed permutation: LaFAN1's frames need one, CMU's another) and the parent's own (a joint
+    whose frame follows its parent's). The one chosen makes the mirrored joint's local rotations
+    closest to the original counterpart's: a mirrored walk uses the same joint ranges as the
+    original, and a wrong turn puts them up to 180 degrees away (Bandai-Namco's Head, CMU's
+    ankles, while only quarter turns about the bone were tried)."""
     J = len(parents)
     S = np.empty((J, 3, 3))
     constraints = []
@@ -279,14 +396,19 @@ def mirror_reflections(parents, mirror: np.ndarray, offsets: np.ndarray, end_sit
         if mirror[k] < k:  # a pair shares its choice, so that mirroring twice is the identity
             S[k] = S[int(mirror[k])].T
             continue
-        candidates = _reflection_family(*constraints[k], lateral)
-        if len(candidates) < 2:
+        candidates, family = _reflection_family(*constraints[k], lateral)
+        if family is None:
             continue  # determined by the offsets
-        if mirror[k] == k:  # a central joint's reflection must be its own inverse
+        central = mirror[k] == k
+        candidates = candidates + [_nearest_in_family(family, t, central)
+                                   for t in _AXIS_REFLECTIONS + [S[parents[k]]]]
+        if central:  # a central joint's reflection must be its own inverse
             candidates = [c for c in candidates if np.allclose(c @ c, np.eye(3), atol=1e-6)] or candidates
         j = int(mirror[k])
-        left = S[parents[k]].T
-        S[k] = min(candidates, key=lambda c: _mean_angle(left @ X[:, k] @ c, X[:, j]))
+        C = np.einsum("ab,fbc->fac", S[parents[k]].T, X[:, k])  # the mirrored rotation but for S_k
+        scores = [_mean_angle(C @ c, X[:, j]) for c in candidates]
+        # the first of the best (the rig's own quarter turns come first: LaFAN1's are exact)
+        S[k] = candidates[next(i for i, v in enumerate(scores) if v <= min(scores) + 1e-9)]
         if j != k:
             S[j] = S[k].T
     return S
@@ -324,21 +446,69 @@ def _leg_root(parents, offsets: np.ndarray, foot: int, hips: int) -> int:
     return path[-1]
 
 
-def simulation_bone(gpos: np.ndarray, offsets: np.ndarray, parents, roles: dict, fps: float) -> tuple:
-    """World position (hips on the ground, smoothed) and rotation (facing, from the line between
-    the hips' left and right children, smoothed) of the simulation bone."""
+def _unit(v: np.ndarray) -> np.ndarray:
+    return v / np.maximum(np.linalg.norm(v, axis=-1, keepdims=True), 1e-9)
+
+
+def facing(grot: np.ndarray, gpos: np.ndarray, offsets: np.ndarray, parents, roles: dict) -> np.ndarray:
+    """Per frame, the horizontal facing of the pelvis [F, 3], a unit vector. Two estimates, each
+    degenerate where the other is best:
+    - the hips' own forward axis, projected on the ground (the reference's choice: it vanishes
+      and flips when the pelvis faces the floor or the sky, lying on the belly or the back);
+    - the line across the upper legs crossed with up (it vanishes and flips when the pelvis is on
+      its side, when that line is vertical: falls, rolls on the floor).
+    The forward axis is not named by any rig convention, so it is found in the hips' frame from
+    the data: the hips' usual up direction (two passes, the second over the frames nearest it)
+    crossed with the leg line. Both estimates are rigid in the pelvis, so their horizontal lengths
+    cannot both be small (the squares of the two axes' vertical parts add up to at most 1). Each
+    is weighted by its squared length and signed to agree with the previous frame's facing: a
+    weak estimate that flips through zero then cannot drag the facing round, and the facing turns
+    only as fast as the stronger estimate does."""
     hips = roles["hips"]
     left = _leg_root(parents, offsets, roles["left_foot"], hips)
     right = _leg_root(parents, offsets, roles["right_foot"], hips)
-    pos = smooth(gpos[:, hips] * np.array([1.0, 0.0, 1.0]), 0.1 * fps)
-    across = gpos[:, left] - gpos[:, right]
-    fwd = np.cross(across, UP)
-    fwd[:, 1] = 0.0
-    fwd /= np.maximum(np.linalg.norm(fwd, axis=-1, keepdims=True), 1e-9)
-    fwd = smooth(fwd, 0.2 * fps)
-    fwd /= np.maximum(np.linalg.norm(fwd, axis=-1, keepdims=True), 1e-9)
-    rot = quat.unroll(quat.between(np.broadcast_to(FORWARD, fwd.shape), fwd))
-    return pos, rot
+    shape = gpos[:, hips].shape
+    across = _unit(quat.inv_mul_vec(grot[:, hips], gpos[:, left] - gpos[:, right]).mean(axis=0))
+    up_local = quat.inv_mul_vec(grot[:, hips], np.broadcast_to(UP, shape))
+    up = _unit(up_local.mean(axis=0))
+    weight = np.maximum(up_local @ up, 0.0) ** 4
+    up = _unit((weight[:, None] * up_local).sum(axis=0))
+    forward_local = _unit(np.cross(across, up))
+    ground = np.array([1.0, 0.0, 1.0])
+    axis = quat.mul_vec(grot[:, hips], np.broadcast_to(forward_local, shape)) * ground
+    legs = np.cross(quat.mul_vec(grot[:, hips], np.broadcast_to(across, shape)), UP) * ground
+    # each estimate times its length: weight = squared length
+    axis = axis * np.linalg.norm(axis, axis=-1, keepdims=True)
+    legs = legs * np.linalg.norm(legs, axis=-1, keepdims=True)
+    out = np.empty(shape)
+    prev = _unit(axis[0] + legs[0])
+    for f in range(len(out)):
+        a, b = axis[f], legs[f]
+        v = (a if a @ prev >= 0.0 else -a) + (b if b @ prev >= 0.0 else -b)
+        prev = v / max(float(np.linalg.norm(v)), 1e-12)
+        out[f] = prev
+    return out
+
+
+def simulation_bone(grot: np.ndarray, gpos: np.ndarray, offsets: np.ndarray, parents, roles: dict,
+                    fps: float) -> tuple:
+    """World position (the hips projected on the ground, smoothed over 0.1 s) and rotation (the
+    pelvis' facing, smoothed over 0.2 s) of the simulation bone.
+
+    The reference implementation (generate_database.py) takes the position from Spine2 and the
+    direction from the hips' forward axis, Savitzky-Golay filtered over about a second. lmm uses
+    the hips, which every skeleton has by role (a chest joint is not named alike in any two rigs),
+    and a facing that stays defined in every pose (see facing), turned about the vertical by its
+    smoothed heading: the reference's axis alone is degenerate when the pelvis faces the floor or the sky, and a leg line alone when the pelvis is
+    on its side, which took the root to 90 rad/s in LaFAN1's falls."""
+    pos = smooth(gpos[:, roles["hips"]] * np.array([1.0, 0.0, 1.0]), 0.1 * fps)
+    f = facing(grot, gpos, offsets, parents, roles)
+    # Smooth the heading angle, not the direction vector: in a spin (LaFAN1's dance1 turns 384
+    # degrees in a second) the average of a turning vector shrinks and its direction races.
+    heading = smooth(np.unwrap(np.arctan2(f[:, 0], f[:, 2])), 0.2 * fps)
+    rot = np.zeros((len(heading), 4))
+    rot[:, 0], rot[:, 2] = np.cos(0.5 * heading), np.sin(0.5 * heading)
+    return pos, quat.unroll(rot)
 
 
 def clip_features_and_pose(lrot, lpos, parents, roles, fps) -> tuple:
@@ -459,7 +629,7 @@ def process_file(path, cfg: SkeletonConfig, target_fps: float | None, mirror: bo
     sim_roles = {r: j + 1 for r, j in roles.items()}
     for suffix, r, p in variants:
         grot, gpos = quat.fk(r, p, parents)
-        sim_pos, sim_rot = simulation_bone(gpos, offsets, parents, roles, out_fps)
+        sim_pos, sim_rot = simulation_bone(grot, gpos, offsets, parents, roles, out_fps)
         r = r.copy()
         p = p.copy()
         p[:, 0] = quat.inv_mul_vec(sim_rot, p[:, 0] - sim_pos)

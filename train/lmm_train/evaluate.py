@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import lmmfile, quat
+from . import layouts, lmmfile, quat
 from .database import pose_fk
 from .errors import UserError
 
@@ -64,7 +64,72 @@ def _value_bytes(t: lmmfile.Tensor) -> float:
     return t.stored_bytes() / max(t.rows, 1)
 
 
-def summary(model: lmmfile.ModelFile, raw: lmmfile.ModelFile, y_pred: np.ndarray | None = None) -> dict:
+def per_joint(pos: np.ndarray, rot: np.ndarray, names: list) -> list:
+    """Mean / p99 / max position error (cm) and mean / p99 rotation error (degrees) of each joint
+    1..J-1 over every frame ([frames, J-1] arrays), so that one broken joint cannot hide in a mean."""
+    return [{"joint": names[j + 1], "mean_cm": float(pos[:, j].mean()), "p99_cm": float(np.percentile(pos[:, j], 99)),
+             "max_cm": float(pos[:, j].max()), "mean_deg": float(rot[:, j].mean()),
+             "p99_deg": float(np.percentile(rot[:, j], 99))} for j in range(pos.shape[1])]
+
+
+def tail(pos: np.ndarray, clips: list, names: list, worst: int) -> dict:
+    """The `worst` frames by their largest joint error (clip, frame in the clip, joint, error),
+    largest first, and per clip the max and the 99.9th percentile ([frames, J-1] errors)."""
+    frame_max = pos.max(axis=1)
+    frame_joint = pos.argmax(axis=1)
+    clip_of = np.full(len(pos), -1, np.int64)
+    for i, (_, s, e) in enumerate(clips):
+        clip_of[s:e] = i
+    order = np.argsort(-frame_max, kind="stable")[:worst]
+    rows = []
+    for f in order:
+        c = int(clip_of[f])
+        rows.append({"clip": clips[c][0] if c >= 0 else "", "frame": int(f - clips[c][1]) if c >= 0 else int(f),
+                     "database_frame": int(f), "joint": names[int(frame_joint[f]) + 1], "error_cm": float(frame_max[f])})
+    per_clip = [{"clip": n, "frames": int(e - s), "max_cm": float(pos[s:e].max()) if e > s else 0.0,
+                 "p999_cm": float(np.percentile(pos[s:e], 99.9)) if e > s else 0.0} for n, s, e in clips]
+    return {"worst_frames": rows, "per_clip": per_clip}
+
+
+def root_trajectory(y: np.ndarray, joints: int, fps: float, clips: list) -> tuple:
+    """World rotation [N, 4] and position [N, 3] of the simulation bone, integrated per clip from
+    the pose vectors' root velocity and angular velocity (in the root's frame), from the origin."""
+    d = layouts.split_pose(y.astype(np.float64), joints)
+    rot = np.zeros((len(y), 4))
+    pos = np.zeros((len(y), 3))
+    dt = 1.0 / fps
+    for _, s, e in clips:
+        r, p = np.array([1.0, 0.0, 0.0, 0.0]), np.zeros(3)
+        for f in range(s, e):
+            rot[f], pos[f] = r, p
+            p = p + quat.mul_vec(r, d["rvel"][f]) * dt
+            r = quat.normalize(quat.mul(r, quat.from_scaled_angle_axis(d["rang"][f] * dt)))
+    return rot, pos
+
+
+def foot_sliding(y_pred: np.ndarray, y_true: np.ndarray, parents, toes: list, fps: float, clips: list) -> float:
+    """Mean horizontal speed (cm/s) of the toes in the frames where the data says they are in
+    contact, the reconstructed poses placed on the data's root trajectory (0 would be no slide)."""
+    joints = len(parents)
+    contact = layouts.split_pose(y_true, joints)["contacts"] > 0.5
+    rot, pos = root_trajectory(y_true, joints, fps, clips)
+    _, g = pose_fk(y_pred.astype(np.float64), parents)
+    world = pos[:, None] + quat.mul_vec(rot[:, None], g[:, toes])
+    speeds, mask = [], []
+    for _, s, e in clips:
+        if e - s < 2:
+            continue
+        v = np.linalg.norm(np.diff(world[s:e, :, [0, 2]], axis=0), axis=-1) * fps * 100.0
+        speeds.append(v)
+        mask.append(contact[s + 1:e] & contact[s:e - 1])
+    if not speeds:
+        return 0.0
+    v, m = np.concatenate(speeds), np.concatenate(mask)
+    return float(v[m].mean()) if m.any() else 0.0
+
+
+def summary(model: lmmfile.ModelFile, raw: lmmfile.ModelFile, y_pred: np.ndarray | None = None,
+            worst: int = 0, sliding: bool = False) -> dict:
     if raw.database is None or raw.database.y is None:
         raise UserError("the raw file has no pose vectors y (is it a raw.lmm?)")
     if model.skeleton.names != raw.skeleton.names:
@@ -84,13 +149,16 @@ def summary(model: lmmfile.ModelFile, raw: lmmfile.ModelFile, y_pred: np.ndarray
     model_bytes = net.parameter_bytes()
     compressed = model_bytes + zx_row * frames
     per_frame = pos.reshape(frames, -1)
-    return {
+    if per_frame.shape[1] == 0 or frames == 0:
+        raise UserError("the model has no frames or no joints besides the simulation bone: nothing to compare")
+    out = {
         "frames": frames,
         "joints": int(per_frame.shape[1]),
         "mean_joint_error_cm": float(pos.mean()),
         "p95_joint_error_cm": float(np.percentile(pos, 95)),
         "p99_joint_error_cm": float(np.percentile(pos, 99)),
         "max_joint_error_cm": float(pos.max()),
+        "p999_joint_error_cm": float(np.percentile(pos, 99.9)),
         "mean_frame_max_error_cm": float(per_frame.max(axis=1).mean()),
         "mean_rotation_error_deg": float(rot.mean()),
         "p99_rotation_error_deg": float(np.percentile(rot, 99)),
@@ -101,4 +169,13 @@ def summary(model: lmmfile.ModelFile, raw: lmmfile.ModelFile, y_pred: np.ndarray
         "compression_ratio": float(raw_bytes / compressed),
         "x_dtype": DTYPE_NAMES[model.database.x.dtype], "z_dtype": DTYPE_NAMES[model.database.z.dtype],
         "weights_dtype": weights_dtype(net),
+        "per_joint": per_joint(per_frame, rot.reshape(frames, -1), model.skeleton.names),
     }
+    if worst > 0:
+        out.update(tail(per_frame, model.database.clips, model.skeleton.names, worst))
+    if sliding:
+        sk = model.skeleton
+        toes = [sk.left_toe if sk.left_toe >= 0 else sk.left_foot, sk.right_toe if sk.right_toe >= 0 else sk.right_foot]
+        out["foot_sliding_cm_s"] = foot_sliding(y_pred, y_true, sk.parents, toes, sk.fps, model.database.clips)
+        out["data_foot_sliding_cm_s"] = foot_sliding(y_true, y_true, sk.parents, toes, sk.fps, model.database.clips)
+    return out

@@ -35,7 +35,7 @@ def networks_from_checkpoint(ck: dict, latent: int) -> dict:
         role="decompressor", layers=dec,
         input_mean=np.concatenate([norm["x_mean"], np.zeros(latent, np.float32)]),
         input_std=np.concatenate([norm["x_std"], np.ones(latent, np.float32)]),
-        output_mean=norm["y_mean"], output_std=norm["y_std"])
+        output_mean=norm["y_mean"], output_std=norm.get("out_std", norm["y_std"]))
     compressor = lmmfile.Network(
         role="compressor", layers=comp,
         input_mean=np.concatenate([norm["y_mean"], norm["q_mean"]]),

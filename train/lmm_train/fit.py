@@ -25,6 +25,11 @@ WEIGHTS = {
     "sreg": 0.1, "lreg": 0.1, "vreg": 0.01,
 }
 FK_TERMS = ("chr_pos", "chr_txy", "chr_vel", "chr_ang", "cvel_pos", "cvel_rot")
+# The matcher's feature weights (the reference's controller.cpp defaults), per x segment.
+MATCHER_WEIGHTS = {"left_foot_position": 0.75, "right_foot_position": 0.75, "left_foot_velocity": 1.0,
+                   "right_foot_velocity": 1.0, "hip_velocity": 1.0, "trajectory_position": 1.0,
+                   "trajectory_direction": 1.5}
+CHOICES = {"rotation_loss": ("xy", "full"), "fk_root": ("predicted", "data"), "output_norm": ("group", "dim")}
 
 
 @dataclass
@@ -40,6 +45,14 @@ class FitConfig:
     compressor_hidden: list = field(default_factory=lambda: [512, 512, 512])
     decompressor_hidden: list = field(default_factory=lambda: [512])
     fk_loss: bool = True
+    # The reference implementation's training choices (train_decompressor.py), each an option
+    # measured against ours (README, "Training choices"):
+    contact_weight: float = 1.0       # reference 2.0
+    rotation_loss: str = "xy"         # "full": character-space rotations as whole 3x3 matrices
+    fk_root: str = "predicted"        # "data": forward kinematics from the data's root motion
+    output_norm: str = "group"        # "dim": one scale per output, none floored (constants exact)
+    matcher_x: bool = False           # the matcher's normalised, weighted x as the input
+    cross_clips: bool = False         # batch windows may span two clips
     seed: int = 1234
     threads: int = 1  # measured: 54 it/s on 1 thread, 25 on 2 (small matrices)
     checkpoint_every: int = 5000
@@ -84,6 +97,21 @@ def feature_groups(x_layout) -> list:
     return [slice(o, o + n) for _, o, n in x_layout.segments]
 
 
+def matcher_scale(x: np.ndarray, x_layout) -> np.ndarray:
+    """The matcher's normalisation of x as one scale per dimension: each segment's standard
+    deviation (one per segment, as the reference's database.h) divided by its weight."""
+    std = group_std(x, feature_groups(x_layout), floor=1e-8).astype(np.float64)
+    for name, o, n in x_layout.segments:
+        std[o:o + n] /= MATCHER_WEIGHTS[name]
+    return std.astype(np.float32)
+
+
+def dim_std(v: np.ndarray) -> np.ndarray:
+    """One standard deviation per dimension, 0 for a constant one: the decompressor then emits
+    exactly its mean (the format reads an output scale of 0 so)."""
+    return v.std(axis=0).astype(np.float32)
+
+
 class Trainer:
     def __init__(self, db: Database, cfg: FitConfig, out_dir: Path, log=print):
         import torch
@@ -96,6 +124,9 @@ class Trainer:
         self.fk = torchfk.PoseFK(db.parents)
         self.x_layout = layouts.feature_layout()
         J = db.joints
+        y_layout = layouts.pose_layout(J)
+        rv, ra = y_layout.segment("root_velocity"), y_layout.segment("root_angular_velocity")
+        self.root_slice = slice(rv.start, ra.stop)
         if db.y.shape[1] != layouts.pose_layout(J).size:
             raise UserError(f"the database's pose vectors have {db.y.shape[1]} values, expected "
                             f"{layouts.pose_layout(J).size} for {J} joints")
@@ -104,14 +135,23 @@ class Trainer:
         with torch.no_grad():
             self.Q = torch.cat([self.fk.character_vector(self.Y[i:i + 8192]) for i in range(0, len(self.Y), 8192)])
         y_np, q_np = db.y.astype(np.float64), self.Q.numpy().astype(np.float64)
+        for key, allowed in CHOICES.items():
+            if getattr(cfg, key) not in allowed:
+                raise UserError(f"{key.replace('_', '-')} '{getattr(cfg, key)}': expected one of {', '.join(allowed)}")
         self.norm = {
-            "x_mean": db.x.mean(0).astype(np.float32), "x_std": group_std(db.x, feature_groups(self.x_layout)),
+            "x_mean": db.x.mean(0).astype(np.float32),
+            "x_std": matcher_scale(db.x, self.x_layout) if cfg.matcher_x else group_std(db.x, feature_groups(self.x_layout)),
             "y_mean": db.y.mean(0).astype(np.float32), "y_std": group_std(y_np, pose_groups(J)),
             "q_mean": q_np.mean(0).astype(np.float32), "q_std": group_std(q_np, q_groups(J)),
         }
+        # The decompressor's output scale; the compressor's input keeps y_std (it divides by it).
+        self.norm["out_std"] = dim_std(y_np) if cfg.output_norm == "dim" else self.norm["y_std"]
         clip = db.clip_of_frame()
         w = cfg.window
-        ok = np.nonzero(clip[:len(clip) - w + 1] == clip[w - 1:])[0] if len(clip) >= w else np.array([], np.int64)
+        if cfg.cross_clips:
+            ok = np.arange(max(len(clip) - w + 1, 0))
+        else:
+            ok = np.nonzero(clip[:len(clip) - w + 1] == clip[w - 1:])[0] if len(clip) >= w else np.array([], np.int64)
         if len(ok) == 0:
             raise UserError(f"the database has no run of {w} consecutive frames inside one clip")
         self.starts = ok
@@ -128,6 +168,7 @@ class Trainer:
         self.decompress_fn = None  # QAT replaces the decompressor's forward (quantise.QAT)
         self.latent_fn = None      # and may fake-quantise z as the database will store it
         self.weights = dict(WEIGHTS)
+        self.weights["contacts"] = cfg.contact_weight
         if not cfg.fk_loss:
             for k in FK_TERMS:
                 self.weights[k] = 0.0
@@ -167,10 +208,12 @@ class Trainer:
         self.iteration = int(s["iteration"])
         self.elapsed = float(s["elapsed"])
         self.norm = s["norm"]
+        self.norm.setdefault("out_std", self.norm["y_std"])  # checkpoints from before the option
         self.t_norm = {k: self.torch.as_tensor(v) for k, v in self.norm.items()}
 
     # -- the loss ------------------------------------------------------------------------------
     def losses(self, idx: np.ndarray) -> dict:
+        from . import torchfk
         torch = self.torch
         n = self.t_norm
         B, W = idx.shape
@@ -179,7 +222,7 @@ class Trainer:
         Z = self.compressor(torch.cat([(Yg - n["y_mean"]) / n["y_std"], (Qg - n["q_mean"]) / n["q_std"]], dim=-1))
         Zd = self.latent_fn(Z) if self.latent_fn else Z
         decompress = self.decompress_fn or self.decompressor
-        Yt = decompress(torch.cat([(Xg - n["x_mean"]) / n["x_std"], Zd], dim=-1)) * n["y_std"] + n["y_mean"]
+        Yt = decompress(torch.cat([(Xg - n["x_mean"]) / n["x_std"], Zd], dim=-1)) * n["out_std"] + n["y_mean"]
         pg, pt = self.fk.split(Yg), self.fk.split(Yt)
         dt = self.db.fps
         L = {}
@@ -206,14 +249,20 @@ class Trainer:
             s = self.db.joints - 1
             gg = {"pos": Qg[:, :3 * s].reshape(-1, s, 3), "txy": Qg[:, 3 * s:9 * s].reshape(-1, s, 3, 2),
                   "vel": Qg[:, 9 * s:12 * s].reshape(-1, s, 3), "ang": Qg[:, 12 * s:15 * s].reshape(-1, s, 3)}
+            if self.cfg.fk_root == "data":  # the root's motion from the data, as the reference
+                root = self.root_slice
+                Yt = torch.cat([Yt[:, :root.start], Yg[:, root], Yt[:, root.stop:]], dim=-1)
             gt = self.fk(Yt)
-            gt_txy = gt["rot"][..., :2]
+            if self.cfg.rotation_loss == "full":
+                g_rot, t_rot = torchfk.xform_from_xy(gg["txy"]), gt["rot"]
+            else:
+                g_rot, t_rot = gg["txy"], gt["rot"][..., :2]
             L["chr_pos"] = l1(gg["pos"], gt["pos"])
-            L["chr_txy"] = l1(gg["txy"], gt_txy)
+            L["chr_txy"] = l1(g_rot, t_rot)
             L["chr_vel"] = l1(gg["vel"], gt["vel"])
             L["chr_ang"] = l1(gg["ang"], gt["ang"])
             L["cvel_pos"] = l1(dvel(gg["pos"]), dvel(gt["pos"]))
-            L["cvel_rot"] = l1(dvel(gg["txy"]), dvel(gt_txy))
+            L["cvel_rot"] = l1(dvel(g_rot), dvel(t_rot))
         L["sreg"] = torch.mean(torch.abs(Z))
         L["lreg"] = torch.mean(torch.square(Z))
         L["vreg"] = torch.mean(torch.abs(dvel(Z)))

@@ -70,3 +70,23 @@ def skeletons(y_true: np.ndarray, y_pred: np.ndarray, parents, frames: list, out
     fig.tight_layout()
     fig.savefig(out_png, dpi=110)
     plt.close(fig)
+
+
+def joint_errors(rows: list, out_png, title: str = "error per joint") -> None:
+    """Bars of each joint's mean and p99 position error (cm) and rotation error (degrees)."""
+    plt = _plt()
+    names = [r["joint"] for r in rows]
+    x = np.arange(len(rows))
+    fig, ax = plt.subplots(2, 1, figsize=(max(8, 0.45 * len(rows)), 6.5), sharex=True)
+    for a, unit, key in ((ax[0], "cm", "cm"), (ax[1], "degrees", "deg")):
+        a.bar(x - 0.2, [r[f"mean_{key}"] for r in rows], 0.4, label="mean")
+        a.bar(x + 0.2, [r[f"p99_{key}"] for r in rows], 0.4, label="p99")
+        a.set_ylabel(f"{'position' if key == 'cm' else 'rotation'} error ({unit})")
+        a.legend()
+        a.grid(axis="y", alpha=0.3)
+    ax[0].set_title(title)
+    ax[1].set_xticks(x)
+    ax[1].set_xticklabels(names, rotation=60, ha="right")
+    fig.tight_layout()
+    fig.savefig(out_png, dpi=110)
+    plt.close(fig)
