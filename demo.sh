@@ -51,20 +51,36 @@ fi
 step "3/6 export: model.lmm (decompressor + x, z) and raw.lmm (x, y)"
 "$PY" -m lmm_train export "$OUT/db.npz" "$OUT/fit" --out "$OUT"
 step "4/6 evaluate (trainer, Python)"
-"$PY" -m lmm_train evaluate "$OUT/model.lmm" "$OUT/raw.lmm" --json --figure "$OUT/figure.png" | tee "$OUT/evaluate.json"
+"$PY" -m lmm_train evaluate "$OUT/model.lmm" "$OUT/raw.lmm" --json --worst 10 --sliding --figure "$OUT/figure.png" \
+  --joints-figure "$OUT/joints.png" > "$OUT/evaluate.json"
+"$PY" - "$OUT/evaluate.json" <<'PYEOF'
+import json, sys
+e = json.load(open(sys.argv[1]))
+print(f"joint error (cm): mean {e['mean_joint_error_cm']:.3f}, p99 {e['p99_joint_error_cm']:.3f}, "
+      f"p99.9 {e['p999_joint_error_cm']:.3f}, max {e['max_joint_error_cm']:.2f}; rotation mean "
+      f"{e['mean_rotation_error_deg']:.2f} deg; foot sliding in contact {e['foot_sliding_cm_s']:.2f} cm/s "
+      f"(the data: {e['data_foot_sliding_cm_s']:.2f}); ratio {e['compression_ratio']:.2f}x")
+print("the 10 worst frames (clip, frame, joint, error):")
+for r in e["worst_frames"]:
+    print(f"  {r['error_cm']:7.2f} cm  {r['clip']}, frame {r['frame']}, {r['joint']}")
+j = max(e["per_joint"], key=lambda r: r["p99_cm"])
+print(f"joint with the largest p99: {j['joint']} ({j['p99_cm']:.2f} cm; every joint in joints.png)")
+PYEOF
 step "5/6 compare (runtime, C++)"
-"$LMM_BIN" compare "$OUT/model.lmm" "$OUT/raw.lmm" --json | tee "$OUT/compare.json"
+"$LMM_BIN" compare "$OUT/model.lmm" "$OUT/raw.lmm" --json --worst 10 > "$OUT/compare.json"
 "$PY" - "$OUT/evaluate.json" "$OUT/compare.json" <<'PYEOF'
 import json, sys
 py, cpp = (json.load(open(p)) for p in sys.argv[1:3])
-worst = max(abs(py[k] - cpp[k]) for k in ("mean_joint_error_cm", "p95_joint_error_cm", "p99_joint_error_cm", "max_joint_error_cm"))
+worst = max(abs(py[k] - cpp[k]) for k in ("mean_joint_error_cm", "p95_joint_error_cm", "p99_joint_error_cm",
+                                          "p999_joint_error_cm", "max_joint_error_cm"))
 ok = worst < 0.01 and py["frames"] == cpp["frames"] and py["compressed_bytes"] == cpp["compressed_bytes"]
 print(f"trainer and runtime {'agree' if ok else 'DISAGREE'}: largest difference {worst:.6f} cm (limit 0.01)")
 sys.exit(0 if ok else 1)
 PYEOF
 step "int8: post-training quantisation of the same decompressor (first layer kept float32; --all-int8 for all)"
 "$PY" -m lmm_train quantise "$OUT/model.lmm" "$OUT/model_int8.lmm"
-"$LMM_BIN" compare "$OUT/model_int8.lmm" "$OUT/raw.lmm" --json | tee "$OUT/compare_int8.json"
+"$LMM_BIN" compare "$OUT/model_int8.lmm" "$OUT/raw.lmm" --json > "$OUT/compare_int8.json"
+"$PY" -c "import json,sys; e=json.load(open(sys.argv[1])); print(f\"int8: mean {e['mean_joint_error_cm']:.3f}, p99 {e['p99_joint_error_cm']:.3f}, p99.9 {e['p999_joint_error_cm']:.3f}, max {e['max_joint_error_cm']:.2f} cm, {e['ns_per_pose_batch256']:.0f} ns per pose (batch 256, {e['kernel_path']})\")" "$OUT/compare_int8.json"
 step "6/6 a reconstructed clip as BVH"
 "$LMM_BIN" decompress "$OUT/model.lmm" --clip 0 --out "$OUT/clip0_reconstructed.bvh"
 "$PY" -m lmm_train bvh "$OUT/model.lmm" --clip 0 --raw "$OUT/raw.lmm" --out "$OUT/clip0_original.bvh"
@@ -73,4 +89,4 @@ if [ "$BENCH" = 1 ] && [ -x "$ROOT_DIR/run" ]; then
   "$ROOT_DIR/run" bench --quick --model "$OUT/model.lmm" --raw "$OUT/raw.lmm" --int8 "$OUT/model_int8.lmm"
 fi
 echo >&2
-echo "demo finished in $(( $(date +%s) - T0 )) s; outputs in $OUT (figure.png, fit/loss.png, *.bvh, evaluate.json)" >&2
+echo "demo finished in $(( $(date +%s) - T0 )) s; outputs in $OUT (figure.png, joints.png, fit/loss.png, *.bvh, evaluate.json)" >&2

@@ -1,5 +1,6 @@
 #pragma once
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -15,5 +16,8 @@ int command_eval(const std::vector<std::string>& args);
 
 // True when args has "--help" or "-h".
 bool wants_help(const std::vector<std::string>& args);
+
+// Appends the whole file at `path` to `out`; false when it cannot be opened or read.
+bool read_file(const std::string& path, std::vector<std::uint8_t>* out);
 
 }  // namespace lmm::tools

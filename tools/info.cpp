@@ -1,6 +1,8 @@
-// lmm info / lmm verify
+// lmm info / lmm verify, and the helpers every command shares (commands.h)
+#include <cstdint>
 #include <cstdio>
 #include <string>
+#include <vector>
 
 #include "commands.h"
 #include "json.h"
@@ -12,6 +14,17 @@ bool wants_help(const std::vector<std::string>& args) {
   for (const std::string& a : args)
     if (a == "--help" || a == "-h") return true;
   return false;
+}
+
+bool read_file(const std::string& path, std::vector<std::uint8_t>* out) {
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) return false;
+  std::uint8_t buf[1 << 16];
+  std::size_t n;
+  while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) out->insert(out->end(), buf, buf + n);
+  const bool ok = !std::ferror(f);
+  std::fclose(f);
+  return ok;
 }
 
 namespace {

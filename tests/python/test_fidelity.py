@@ -79,18 +79,6 @@ def _full_take(path):
     return b, roles, gpos
 
 
-def _chain_below_common(parents, a, b, hand):
-    def up(j):
-        out = []
-        while j >= 0:
-            out.append(j)
-            j = parents[j]
-        return out
-    common = next(j for j in up(a) if j in up(b))
-    chain = up(hand)
-    return chain[:chain.index(common)]
-
-
 def test_no_kept_frame_is_a_tpose_and_no_walking_is_trimmed():
     for path in lafan1_takes():
         b, roles, gpos = _full_take(path)
@@ -104,7 +92,8 @@ def test_no_kept_frame_is_a_tpose_and_no_walking_is_trimmed():
         # hands hang less than half the arms' span apart; at most a quarter second of such
         # frames is trimmed at either end.
         lh, rh = roles["left_hand"], roles["right_hand"]
-        span = sum(np.linalg.norm(b.offsets[j]) * 0.01 for h in (lh, rh) for j in _chain_below_common(b.parents, lh, rh, h))
+        left, right, _ = database._arm_chains(b.parents, roles)
+        span = sum(np.linalg.norm(b.offsets[j]) * 0.01 for j in left + right)
         down = np.linalg.norm(gpos[:, lh] - gpos[:, rh], axis=-1) < 0.5 * span
         quarter = int(round(0.25 * b.fps)) + 1
         assert down[:start].sum() <= quarter and down[end:].sum() <= quarter, \

@@ -123,3 +123,48 @@ def test_cli_errors_are_one_clear_line(tmp_path):
     for verb in ("database", "fit", "export", "evaluate", "plot", "bvh", "random-model", "golden"):
         h = subprocess.run([sys.executable, "-m", "lmm_train", verb, "--help"], capture_output=True, text=True)
         assert h.returncode == 0 and "usage" in h.stdout
+
+
+@pytest.mark.parametrize("option", [dict(contact_weight=2.0), dict(rotation_loss="full"), dict(fk_root="data"),
+                                    dict(matcher_x=True), dict(cross_clips=True)])
+def test_reference_training_choices_train(db, tmp_path, option):
+    t = fit.Trainer(db, fit.FitConfig(iterations=30, **TINY, **option), tmp_path, log=lambda m: None)
+    L = t.losses(t.sample())
+    assert all(np.isfinite(float(v)) for v in L.values())
+    t.run()
+    if "contact_weight" in option:
+        assert t.weights["contacts"] == 2.0
+    if option.get("matcher_x"):  # x scaled by the matcher's weights: trajectory directions count 1.5x
+        L_x = t.x_layout
+        plain = fit.group_std(db.x, fit.feature_groups(L_x), floor=1e-8)
+        d = L_x.segment("trajectory_direction")
+        np.testing.assert_allclose(t.norm["x_std"][d], plain[d] / 1.5, rtol=1e-3)
+    if option.get("cross_clips"):
+        assert len(t.starts) == db.frames - t.cfg.window + 1
+
+
+def test_unknown_training_choice_is_refused(db, tmp_path):
+    with pytest.raises(fit.UserError, match="rotation-loss 'quat'"):
+        fit.Trainer(db, fit.FitConfig(iterations=1, rotation_loss="quat", **TINY), tmp_path, log=lambda m: None)
+
+
+def test_per_dimension_output_scale_makes_constants_exact(db, tmp_path, run_lmm):
+    # Bone offsets never change: with one scale per output, 0 for a constant, the decompressor
+    # emits them exactly (the format reads an output std of 0 as "the mean"), untrained or not.
+    out = tmp_path / "dim"
+    t = fit.Trainer(db, fit.FitConfig(iterations=20, output_norm="dim", **TINY), out / "fit", log=lambda m: None)
+    t.run()
+    np.save(out / "fit" / "latent.npy", t.encode_all())
+    db.save(out / "db.npz")
+    from lmm_train.cli import main
+    assert main(["export", str(out / "db.npz"), str(out / "fit"), "--out", str(out)]) == 0
+    m = lmmfile.read(out / "model.lmm")
+    net = m.network("decompressor")
+    const = np.nonzero(db.y.std(axis=0) == 0)[0]
+    assert len(const) > 0 and np.all(net.output_std[const] == 0)
+    run_lmm("verify", out / "model.lmm")
+    y = evaluate.decompress_all(m)
+    np.testing.assert_array_equal(y[:, const], np.broadcast_to(db.y[0, const], (len(y), len(const))))
+    # the runtime agrees
+    r = run_lmm("compare", out / "model.lmm", out / "raw.lmm", "--json")
+    assert json.loads(r.stdout)["frames"] == db.frames

@@ -92,3 +92,24 @@ def test_write_is_atomic(tmp_path, monkeypatch):
         lmmfile.write(path, testmodel.random_model(joints=4, z_size=3, hidden=(8,), seed=5))
     assert path.read_bytes() == before
     assert [p.name for p in tmp_path.iterdir()] == ["m.lmm"]
+
+
+def test_an_output_std_of_zero_is_the_mean_an_input_std_of_zero_is_refused(tmp_path, run_lmm):
+    from lmm_train import evaluate
+    m = testmodel.random_model(joints=4, z_size=3, hidden=(8,), frames=4, seed=1)
+    net = m.networks[0]
+    net.output_std[[0, 5]] = 0.0
+    ok = tmp_path / "zero_out.lmm"
+    lmmfile.write(ok, m)
+    assert "ok" in run_lmm("verify", ok).stdout
+    inputs = np.random.default_rng(0).normal(size=(6, net.layers[0].weight.data.shape[1])).astype(np.float32)
+    (tmp_path / "in.f32").write_bytes(inputs.tobytes())
+    run_lmm("eval", ok, tmp_path / "in.f32", tmp_path / "out.f32")
+    out = np.fromfile(tmp_path / "out.f32", np.float32).reshape(6, -1)
+    np.testing.assert_array_equal(out[:, [0, 5]], np.broadcast_to(net.output_mean[[0, 5]], (6, 2)))
+    np.testing.assert_allclose(out, evaluate.evaluate_network(lmmfile.read(ok).networks[0], inputs), atol=1e-5)
+    net.output_std[0], net.input_std[2] = 1.0, 0.0
+    bad = tmp_path / "zero_in.lmm"
+    lmmfile.write(bad, m)
+    r = run_lmm("verify", bad, check=False)
+    assert r.returncode == 1 and "decompressor input std 2 is 0, expected a positive finite number" in r.stderr

@@ -56,7 +56,8 @@ def cmd_fit(args) -> int:
                         fk_loss=not args.no_fk, seed=args.seed, threads=args.threads,
                         checkpoint_every=args.checkpoint_every, contact_weight=args.contact_weight,
                         rotation_loss=args.rotation_loss, fk_root=args.fk_root, output_norm=args.output_norm,
-                        matcher_x=args.matcher_x, cross_clips=args.cross_clips)
+                        matcher_x=args.matcher_x, cross_clips=args.cross_clips, hard_fraction=args.hard_fraction,
+                        hard_every=args.hard_every)
     if cfg.iterations <= 0 or cfg.batch <= 0 or cfg.latent <= 0:
         raise UserError("--iterations, --batch and --latent must be positive")
     trainer = fit.Trainer(db, cfg, Path(args.out), log=_log)
@@ -289,6 +290,10 @@ def add_verbs(sub) -> None:
     f.add_argument("--matcher-x", action="store_true",
                    help="normalise x as the matcher does (per-segment std divided by the feature weights), "
                         "as the reference's decompressor input")
+    f.add_argument("--hard-fraction", type=float, default=0.0,
+                   help="share of each batch drawn in proportion to each window's squared worst joint error, "
+                        "measured over the whole database every --hard-every iterations (default 0: uniform)")
+    f.add_argument("--hard-every", type=int, default=2000, help="iterations between error measurements (default 2000)")
     f.add_argument("--cross-clips", action="store_true",
                    help="let batch windows span two clips (the reference's sampling; default: inside one clip)")
     f.add_argument("--seed", type=int, default=1234)

@@ -53,6 +53,10 @@ class FitConfig:
     output_norm: str = "group"        # "dim": one scale per output, none floored (constants exact)
     matcher_x: bool = False           # the matcher's normalised, weighted x as the input
     cross_clips: bool = False         # batch windows may span two clips
+    # Ours, for the tail: this share of each batch drawn in proportion to each window's squared
+    # worst joint error, measured over the whole database every hard_every iterations.
+    hard_fraction: float = 0.0
+    hard_every: int = 2000
     seed: int = 1234
     threads: int = 1  # measured: 54 it/s on 1 thread, 25 on 2 (small matrices)
     checkpoint_every: int = 5000
@@ -161,6 +165,9 @@ class Trainer:
         self.optimizer = torch.optim.AdamW(params, lr=cfg.lr, amsgrad=True, weight_decay=cfg.weight_decay)
         self.scheduler = torch.optim.lr_scheduler.ExponentialLR(self.optimizer, gamma=cfg.lr_decay)
         self.rng = np.random.default_rng(cfg.seed)
+        self.hard_p = None  # refresh_hard
+        if not 0.0 <= cfg.hard_fraction < 1.0:
+            raise UserError(f"--hard-fraction {cfg.hard_fraction}: expected a share in [0, 1)")
         self.iteration = 0
         self.elapsed = 0.0
         t = lambda k: torch.as_tensor(self.norm[k])
@@ -210,6 +217,8 @@ class Trainer:
         self.norm = s["norm"]
         self.norm.setdefault("out_std", self.norm["y_std"])  # checkpoints from before the option
         self.t_norm = {k: self.torch.as_tensor(v) for k, v in self.norm.items()}
+        if self.cfg.hard_fraction > 0 and self.iteration >= self.cfg.hard_every:
+            self.refresh_hard()
 
     # -- the loss ------------------------------------------------------------------------------
     def losses(self, idx: np.ndarray) -> dict:
@@ -270,8 +279,39 @@ class Trainer:
         return L
 
     def sample(self) -> np.ndarray:
-        s = self.rng.choice(self.starts, size=self.cfg.batch)
+        hard = int(round(self.cfg.batch * self.cfg.hard_fraction)) if self.hard_p is not None else 0
+        s = self.rng.choice(self.starts, size=self.cfg.batch - hard)
+        if hard:
+            s = np.concatenate([s, self.rng.choice(self.starts, size=hard, p=self.hard_p)])
         return s[:, None] + np.arange(self.cfg.window)[None, :]
+
+    def frame_errors(self) -> np.ndarray:
+        """Per database frame, the largest character-space joint position error (m) of the
+        current networks."""
+        torch = self.torch
+        n = self.t_norm
+        s = self.db.joints - 1
+        out = []
+        self.compressor.eval()
+        self.decompressor.eval()
+        with torch.no_grad():
+            for i in range(0, len(self.Y), 8192):
+                Yg, Qg, Xg = self.Y[i:i + 8192], self.Q[i:i + 8192], self.X[i:i + 8192]
+                Z = self.compressor(torch.cat([(Yg - n["y_mean"]) / n["y_std"], (Qg - n["q_mean"]) / n["q_std"]], dim=-1))
+                Yt = self.decompressor(torch.cat([(Xg - n["x_mean"]) / n["x_std"], Z], dim=-1)) * n["out_std"] + n["y_mean"]
+                d = torch.linalg.norm(self.fk(Yt)["pos"] - Qg[:, :3 * s].reshape(-1, s, 3), dim=-1)
+                out.append(d.max(dim=-1).values.numpy())
+        self.compressor.train()
+        self.decompressor.train()
+        return np.concatenate(out)
+
+    def refresh_hard(self) -> None:
+        err = self.frame_errors()
+        w = err[self.starts]
+        for k in range(1, self.cfg.window):
+            w = np.maximum(w, err[self.starts + k])
+        w = np.square(w.astype(np.float64))
+        self.hard_p = w / w.sum() if w.sum() > 0 else None
 
     # -- the loop ------------------------------------------------------------------------------
     def run(self, iterations: int | None = None) -> dict:
@@ -296,6 +336,8 @@ class Trainer:
                 L["total"].backward()
                 self.optimizer.step()
                 self.iteration += 1
+                if self.cfg.hard_fraction > 0 and self.iteration % self.cfg.hard_every == 0:
+                    self.refresh_hard()
                 if self.iteration % self.cfg.decay_every == 0:
                     self.scheduler.step()
                 value = float(L["total"])
