@@ -153,27 +153,21 @@ def subtree(parents, root: int) -> list:
     return keep
 
 
-def _arm_chains(parents, roles: dict) -> tuple:
-    """(left chain, right chain, their common ancestor): the joints from each hand up to, not
-    including, the joint where the two arms meet (LaFAN1: Spine2)."""
-    def ancestors(j):
-        out = []
-        while j >= 0:
-            out.append(j)
-            j = parents[j]
-        return out
-    al, ar = ancestors(roles["left_hand"]), ancestors(roles["right_hand"])
-    common = next(j for j in al if j in ar)
-    return al[:al.index(common)], ar[:ar.index(common)], common
-
-
-def _path_up(parents, joint: int, ancestor: int) -> list:
-    """The joints from `joint` up to, not including, `ancestor` (all the way up if it is none)."""
+def _path_up(parents, joint: int, ancestor: int = -1) -> list:
+    """The joints from `joint` up to, not including, `ancestor` (all the way up by default)."""
     out = []
     while joint >= 0 and joint != ancestor:
         out.append(joint)
         joint = parents[joint]
     return out
+
+
+def _arm_chains(parents, roles: dict) -> tuple:
+    """(left chain, right chain, their common ancestor): the joints from each hand up to, not
+    including, the joint where the two arms meet (LaFAN1: Spine2)."""
+    al, ar = _path_up(parents, roles["left_hand"]), _path_up(parents, roles["right_hand"])
+    common = next(j for j in al if j in ar)
+    return al[:al.index(common)], ar[:ar.index(common)], common
 
 
 def _arm_measures(gpos: np.ndarray, parents, roles: dict, fps: float) -> tuple:
