@@ -22,16 +22,30 @@ def root_angular_speed(clip, joints: int) -> np.ndarray:
     return np.linalg.norm(clip.y[:, L.segment("root_angular_velocity")], axis=-1)
 
 
-def test_root_turns_slowly_on_every_lafan1_take_and_its_mirror():
+def test_root_turns_slowly_and_faces_forward_on_every_lafan1_take_and_its_mirror():
     # Falls, floor work, pushes and dance included: the facing of the pelvis once degenerated
-    # on its side and spun the root at up to 90 rad/s (the reference peaks near 5).
-    worst = {}
+    # on its side and spun the root at up to 90 rad/s (the reference peaks near 5); a facing
+    # that followed its own previous sign came out of a fall facing backwards.
+    worst, backwards = {}, {}
     for path in lafan1_takes():
         clips, skel = database.process_file(str(path), CFG, 60.0, True, True, None)
+        names = ["Simulation"] + skel["names"]
+        parents = np.concatenate([[-1], skel["parents"] + 1])
         for c in clips:
-            worst[c.name] = float(root_angular_speed(c, len(skel["names"]) + 1).max())
+            worst[c.name] = float(root_angular_speed(c, len(names)).max())
+            # standing (the chest above the hips), the root faces across the legs, forwards
+            _, g = _world(c, parents)
+            i = {n: names.index(n) for n in ("Hips", "Spine2", "LeftUpLeg", "RightUpLeg")}
+            trunk = g[:, i["Spine2"]] - g[:, i["Hips"]]
+            upright = trunk[:, 1] > 0.9 * np.linalg.norm(trunk, axis=-1)
+            legs = np.cross(g[:, i["LeftUpLeg"]] - g[:, i["RightUpLeg"]], [0.0, 1.0, 0.0])
+            facing = quat.mul_vec(c.root_rotation.astype(np.float64), np.broadcast_to([0.0, 0.0, 1.0], legs.shape))
+            cos = np.sum(legs * facing, axis=-1) / np.maximum(np.linalg.norm(legs, axis=-1), 1e-9)
+            if np.any(cos[upright] < 0.5):
+                backwards[c.name] = int(np.sum(cos[upright] < 0.5))
     bad = {k: round(v, 1) for k, v in worst.items() if v >= 10.0}
     assert not bad, f"root angular velocity >= 10 rad/s: {bad}"
+    assert not backwards, f"standing frames facing more than 60 degrees off the legs' front: {backwards}"
     assert len(worst) == 2 * len(lafan1_takes())
 
 
@@ -51,12 +65,16 @@ def _pelvis(yaw, pitch, roll):
 
 
 @pytest.mark.parametrize("axis", ["roll", "pitch"])
-def test_facing_stays_defined_on_the_side_on_the_back_and_upside_down(axis):
-    # Mostly upright, then a full turn about one pelvis axis: on the side (roll 90: the leg line
-    # is vertical) or face down (pitch 90: the hips' forward axis is vertical), then upside down.
-    F = 600
+def test_facing_stays_defined_on_the_side_on_the_back_and_on_the_belly(axis):
+    # Upright, then about one pelvis axis: a whole roll (on each side, upside down: the leg line
+    # turns vertical), or a pitch onto the back and beyond, up again, onto the belly and up
+    # (the hips' forward axis turns vertical), then upright again, facing where it started.
+    F = 800
     t = np.linspace(0.0, 1.0, F)
-    turn = np.where(t < 0.5, 0.0, (t - 0.5) * 2.0 * 2.0 * np.pi)
+    if axis == "roll":
+        turn = np.where(t < 0.25, 0.0, np.where(t > 0.75, 2.0 * np.pi, (t - 0.25) * 4.0 * np.pi))
+    else:
+        turn = np.radians(110.0) * np.sin(np.clip((t - 0.25) * 2.0, 0.0, 1.0) * 2.0 * np.pi)
     yaw = 0.3 + 0.5 * t
     grot, gpos = _pelvis(yaw, turn if axis == "pitch" else 0.0 * t, turn if axis == "roll" else 0.0 * t)
     parents = np.array([-1, 0, 0])
@@ -66,9 +84,11 @@ def test_facing_stays_defined_on_the_side_on_the_back_and_upside_down(axis):
     np.testing.assert_allclose(np.linalg.norm(f, axis=-1), 1.0, atol=1e-9)
     step = np.degrees(np.arccos(np.clip(np.sum(f[1:] * f[:-1], axis=-1), -1.0, 1.0)))
     assert step.max() < 5.0, f"the facing jumps {step.max():.1f} degrees in one frame"
-    # upright, it is the yaw
+    # it always faces ahead of the pelvis' yaw (never backwards), and exactly so upright
     expect = np.stack([np.sin(yaw), 0 * yaw, np.cos(yaw)], axis=-1)
-    np.testing.assert_allclose(f[:F // 2], expect[:F // 2], atol=1e-6)
+    assert np.sum(f * expect, axis=-1).min() > 0.7
+    upright = (t < 0.25) | (t > 0.75)
+    np.testing.assert_allclose(f[upright], expect[upright], atol=1e-6)
 
 
 def _full_take(path):

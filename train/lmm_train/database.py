@@ -445,19 +445,18 @@ def _unit(v: np.ndarray) -> np.ndarray:
 
 
 def facing(grot: np.ndarray, gpos: np.ndarray, offsets: np.ndarray, parents, roles: dict) -> np.ndarray:
-    """Per frame, the horizontal facing of the pelvis [F, 3], a unit vector. Two estimates, each
-    degenerate where the other is best:
-    - the hips' own forward axis, projected on the ground (the reference's choice: it vanishes
-      and flips when the pelvis faces the floor or the sky, lying on the belly or the back);
-    - the line across the upper legs crossed with up (it vanishes and flips when the pelvis is on
-      its side, when that line is vertical: falls, rolls on the floor).
-    The forward axis is not named by any rig convention, so it is found in the hips' frame from
-    the data: the hips' usual up direction (two passes, the second over the frames nearest it)
-    crossed with the leg line. Both estimates are rigid in the pelvis, so their horizontal lengths
-    cannot both be small (the squares of the two axes' vertical parts add up to at most 1). Each
-    is weighted by its squared length and signed to agree with the previous frame's facing: a
-    weak estimate that flips through zero then cannot drag the facing round, and the facing turns
-    only as fast as the stronger estimate does."""
+    """Per frame, the horizontal facing of the pelvis [F, 3], a unit vector: f_h - f_y u_h, from
+    the pelvis' forward axis f and up axis u (f_h, u_h: their horizontal parts; f_y: the
+    vertical part of f). Standing or on its side, the pelvis faces along f (the reference's
+    choice, which fails as f turns vertical: lying on the back or the belly). Tipping backward,
+    f turns up and the head falls behind, so -u_h points where the pelvis faced; tipping
+    forward, f turns down and u_h points ahead: -f_y u_h follows both, and the sum stays along
+    the original facing however far the pelvis pitches or rolls, short of a pitch of 128
+    degrees (a back bend to the floor). No frame depends on another, so an upright pelvis always
+    faces its front (a facing that followed the previous frame's sign once came out of a fall
+    facing backwards and stayed so). The axes are not named by any rig convention, so they are
+    found in the hips' frame from the data: the line across the upper legs, the hips' usual up
+    direction (two passes, the second over the frames nearest it) and their cross product."""
     hips = roles["hips"]
     left = _leg_root(parents, offsets, roles["left_foot"], hips)
     right = _leg_root(parents, offsets, roles["right_foot"], hips)
@@ -466,22 +465,20 @@ def facing(grot: np.ndarray, gpos: np.ndarray, offsets: np.ndarray, parents, rol
     up_local = quat.inv_mul_vec(grot[:, hips], np.broadcast_to(UP, shape))
     up = _unit(up_local.mean(axis=0))
     weight = np.maximum(up_local @ up, 0.0) ** 4
-    up = _unit((weight[:, None] * up_local).sum(axis=0))
+    if weight.sum() > 0.0:
+        up = _unit((weight[:, None] * up_local).sum(axis=0))
+    up = _unit(up - np.dot(up, across) * across)  # square to the leg line
     forward_local = _unit(np.cross(across, up))
+    f = quat.mul_vec(grot[:, hips], np.broadcast_to(forward_local, shape))
+    u = quat.mul_vec(grot[:, hips], np.broadcast_to(up, shape))
     ground = np.array([1.0, 0.0, 1.0])
-    axis = quat.mul_vec(grot[:, hips], np.broadcast_to(forward_local, shape)) * ground
-    legs = np.cross(quat.mul_vec(grot[:, hips], np.broadcast_to(across, shape)), UP) * ground
-    # each estimate times its length: weight = squared length
-    axis = axis * np.linalg.norm(axis, axis=-1, keepdims=True)
-    legs = legs * np.linalg.norm(legs, axis=-1, keepdims=True)
-    out = np.empty(shape)
-    prev = _unit(axis[0] + legs[0])
-    for f in range(len(out)):
-        a, b = axis[f], legs[f]
-        v = (a if a @ prev >= 0.0 else -a) + (b if b @ prev >= 0.0 else -b)
-        prev = v / max(float(np.linalg.norm(v)), 1e-12)
-        out[f] = prev
-    return out
+    v = f * ground - f[:, 1:2] * (u * ground)
+    # Only at the singular pitch is v too short to say: hold the last facing that was defined.
+    ok = np.linalg.norm(v, axis=-1) > 1e-6
+    if not ok.any():
+        return np.broadcast_to(FORWARD, shape).copy()
+    last = np.maximum.accumulate(np.where(ok, np.arange(len(v)), -1))
+    return _unit(v[np.where(last >= 0, last, np.argmax(ok))])
 
 
 def simulation_bone(grot: np.ndarray, gpos: np.ndarray, offsets: np.ndarray, parents, roles: dict,
