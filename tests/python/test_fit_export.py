@@ -33,14 +33,18 @@ def test_no_fk_switch_drops_the_fk_terms(db, tmp_path):
     assert "chr_pos" not in L and all(t.weights[k] == 0 for k in fit.FK_TERMS)
 
 
-def test_resume_reproduces_an_uninterrupted_run(db, tmp_path):
-    a = fit.Trainer(db, fit.FitConfig(iterations=40, seed=5, **TINY), tmp_path / "a", log=lambda m: None)
+@pytest.mark.parametrize("hard_every", [10, 2000])  # hard windows measured at 10, 20 and 30, or never
+def test_resume_reproduces_an_uninterrupted_run(db, tmp_path, hard_every):
+    a = fit.Trainer(db, fit.FitConfig(iterations=40, seed=5, hard_every=hard_every, **TINY), tmp_path / "a",
+                    log=lambda m: None)
     a.run()
-    b = fit.Trainer(db, fit.FitConfig(iterations=20, seed=5, **TINY), tmp_path / "b", log=lambda m: None)
+    b = fit.Trainer(db, fit.FitConfig(iterations=25, seed=5, hard_every=hard_every, **TINY), tmp_path / "b",
+                    log=lambda m: None)
     b.run()
-    c = fit.Trainer(db, fit.FitConfig(iterations=40, seed=5, **TINY), tmp_path / "b", log=lambda m: None)
+    c = fit.Trainer(db, fit.FitConfig(iterations=40, seed=5, hard_every=hard_every, **TINY), tmp_path / "b",
+                    log=lambda m: None)
     c.resume(tmp_path / "b" / "checkpoint.pt")
-    assert c.iteration == 20
+    assert c.iteration == 25
     c.run()
     for k, v in a.decompressor.state_dict().items():
         np.testing.assert_array_equal(v.numpy(), c.decompressor.state_dict()[k].numpy())
@@ -168,3 +172,16 @@ def test_per_dimension_output_scale_makes_constants_exact(db, tmp_path, run_lmm)
     # the runtime agrees
     r = run_lmm("compare", out / "model.lmm", out / "raw.lmm", "--json")
     assert json.loads(r.stdout)["frames"] == db.frames
+
+
+def test_hard_windows_are_drawn_by_their_error(db, tmp_path):
+    t = fit.Trainer(db, fit.FitConfig(iterations=10, hard_every=5, hard_fraction=0.5, **TINY), tmp_path,
+                    log=lambda m: None)
+    assert t.hard_p is None  # uniform until the first measurement
+    t.run()
+    err = t.frame_errors()
+    assert t.hard_p is not None and np.isclose(t.hard_p.sum(), 1.0)
+    hard = np.concatenate([t.sample()[TINY["batch"] // 2:, 0] for _ in range(200)])
+    assert err[hard].mean() > 1.5 * err.mean()
+    with pytest.raises(fit.UserError, match="hard-fraction"):
+        fit.Trainer(db, fit.FitConfig(iterations=1, hard_fraction=1.0, **TINY), tmp_path, log=lambda m: None)

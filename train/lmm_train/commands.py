@@ -290,9 +290,10 @@ def add_verbs(sub) -> None:
     f.add_argument("--matcher-x", action="store_true",
                    help="normalise x as the matcher does (per-segment std divided by the feature weights), "
                         "as the reference's decompressor input")
-    f.add_argument("--hard-fraction", type=float, default=0.0,
+    f.add_argument("--hard-fraction", type=float, default=0.25,
                    help="share of each batch drawn in proportion to each window's squared worst joint error, "
-                        "measured over the whole database every --hard-every iterations (default 0: uniform)")
+                        "measured over the whole database every --hard-every iterations (default 0.25; 0: "
+                        "uniform sampling, as the reference)")
     f.add_argument("--hard-every", type=int, default=2000, help="iterations between error measurements (default 2000)")
     f.add_argument("--cross-clips", action="store_true",
                    help="let batch windows span two clips (the reference's sampling; default: inside one clip)")

@@ -54,8 +54,9 @@ class FitConfig:
     matcher_x: bool = False           # the matcher's normalised, weighted x as the input
     cross_clips: bool = False         # batch windows may span two clips
     # Ours, for the tail: this share of each batch drawn in proportion to each window's squared
-    # worst joint error, measured over the whole database every hard_every iterations.
-    hard_fraction: float = 0.0
+    # worst joint error, measured over the whole database every hard_every iterations (demo
+    # schedule: max 23.0 -> 12.0 cm, p99 3.54 -> 3.11, mean 0.809 -> 0.798; README).
+    hard_fraction: float = 0.25
     hard_every: int = 2000
     seed: int = 1234
     threads: int = 1  # measured: 54 it/s on 1 thread, 25 on 2 (small matrices)
@@ -187,7 +188,7 @@ class Trainer:
                 "optimizer": self.optimizer.state_dict(), "scheduler": self.scheduler.state_dict(),
                 "rng": self.rng.bit_generator.state, "torch_rng": self.torch.get_rng_state(),
                 "norm": self.norm, "names": self.db.names, "parents": np.asarray(self.db.parents).tolist(),
-                "qat": getattr(self, "qat_state", None)}
+                "qat": getattr(self, "qat_state", None), "hard_p": self.hard_p}
 
     def save_checkpoint(self, path: Path | None = None) -> Path:
         path = path or self.out / "checkpoint.pt"
@@ -217,8 +218,9 @@ class Trainer:
         self.norm = s["norm"]
         self.norm.setdefault("out_std", self.norm["y_std"])  # checkpoints from before the option
         self.t_norm = {k: self.torch.as_tensor(v) for k, v in self.norm.items()}
-        if self.cfg.hard_fraction > 0 and self.iteration >= self.cfg.hard_every:
-            self.refresh_hard()
+        self.hard_p = s.get("hard_p")
+        if self.hard_p is None and self.cfg.hard_fraction > 0 and self.iteration >= self.cfg.hard_every:
+            self.refresh_hard()  # a checkpoint from before the option
 
     # -- the loss ------------------------------------------------------------------------------
     def losses(self, idx: np.ndarray) -> dict:
