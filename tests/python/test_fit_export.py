@@ -130,7 +130,7 @@ def test_cli_errors_are_one_clear_line(tmp_path):
 
 
 @pytest.mark.parametrize("option", [dict(contact_weight=2.0), dict(rotation_loss="full"), dict(fk_root="data"),
-                                    dict(matcher_x=True), dict(cross_clips=True)])
+                                    dict(x_norm="group"), dict(cross_clips=True), dict(hard_fraction=0.0)])
 def test_reference_training_choices_train(db, tmp_path, option):
     t = fit.Trainer(db, fit.FitConfig(iterations=30, **TINY, **option), tmp_path, log=lambda m: None)
     L = t.losses(t.sample())
@@ -138,10 +138,12 @@ def test_reference_training_choices_train(db, tmp_path, option):
     t.run()
     if "contact_weight" in option:
         assert t.weights["contacts"] == 2.0
-    if option.get("matcher_x"):  # x scaled by the matcher's weights: trajectory directions count 1.5x
-        L_x = t.x_layout
-        plain = fit.group_std(db.x, fit.feature_groups(L_x), floor=1e-8)
-        d = L_x.segment("trajectory_direction")
+    L_x = t.x_layout
+    plain = fit.group_std(db.x, fit.feature_groups(L_x), floor=1e-8)
+    d = L_x.segment("trajectory_direction")
+    if option.get("x_norm") == "group":
+        np.testing.assert_allclose(t.norm["x_std"][d], plain[d], rtol=1e-2)
+    else:  # x scaled by the matcher's weights: trajectory directions count 1.5x
         np.testing.assert_allclose(t.norm["x_std"][d], plain[d] / 1.5, rtol=1e-3)
     if option.get("cross_clips"):
         assert len(t.starts) == db.frames - t.cfg.window + 1

@@ -56,7 +56,7 @@ def cmd_fit(args) -> int:
                         fk_loss=not args.no_fk, seed=args.seed, threads=args.threads,
                         checkpoint_every=args.checkpoint_every, contact_weight=args.contact_weight,
                         rotation_loss=args.rotation_loss, fk_root=args.fk_root, output_norm=args.output_norm,
-                        matcher_x=args.matcher_x, cross_clips=args.cross_clips, hard_fraction=args.hard_fraction,
+                        x_norm=args.x_norm, cross_clips=args.cross_clips, hard_fraction=args.hard_fraction,
                         hard_every=args.hard_every)
     if cfg.iterations <= 0 or cfg.batch <= 0 or cfg.latent <= 0:
         raise UserError("--iterations, --batch and --latent must be positive")
@@ -287,9 +287,9 @@ def add_verbs(sub) -> None:
     f.add_argument("--output-norm", default="group", choices=["group", "dim"],
                    help="decompressor output scale: one per kind of value, floored at 1e-3 (default), or, as "
                         "the reference, one per value with none for constants (bone offsets come out exact)")
-    f.add_argument("--matcher-x", action="store_true",
-                   help="normalise x as the matcher does (per-segment std divided by the feature weights), "
-                        "as the reference's decompressor input")
+    f.add_argument("--x-norm", default="matcher", choices=["matcher", "group"],
+                   help="the decompressor's input x normalised as the matcher does, per-segment std divided by "
+                        "the feature weights, as the reference (default), or by the per-segment std alone")
     f.add_argument("--hard-fraction", type=float, default=0.25,
                    help="share of each batch drawn in proportion to each window's squared worst joint error, "
                         "measured over the whole database every --hard-every iterations (default 0.25; 0: "

@@ -29,7 +29,8 @@ FK_TERMS = ("chr_pos", "chr_txy", "chr_vel", "chr_ang", "cvel_pos", "cvel_rot")
 MATCHER_WEIGHTS = {"left_foot_position": 0.75, "right_foot_position": 0.75, "left_foot_velocity": 1.0,
                    "right_foot_velocity": 1.0, "hip_velocity": 1.0, "trajectory_position": 1.0,
                    "trajectory_direction": 1.5}
-CHOICES = {"rotation_loss": ("xy", "full"), "fk_root": ("predicted", "data"), "output_norm": ("group", "dim")}
+CHOICES = {"rotation_loss": ("xy", "full"), "fk_root": ("predicted", "data"), "output_norm": ("group", "dim"),
+           "x_norm": ("matcher", "group")}
 
 
 @dataclass
@@ -51,7 +52,8 @@ class FitConfig:
     rotation_loss: str = "xy"         # "full": character-space rotations as whole 3x3 matrices
     fk_root: str = "predicted"        # "data": forward kinematics from the data's root motion
     output_norm: str = "group"        # "dim": one scale per output, none floored (constants exact)
-    matcher_x: bool = False           # the matcher's normalised, weighted x as the input
+    x_norm: str = "matcher"           # x as the matcher normalises it (per-segment std / weight), or
+                                      # "group": per-segment std alone (before: mean 0.809 -> 0.768 cm)
     cross_clips: bool = False         # batch windows may span two clips
     # Ours, for the tail: this share of each batch drawn in proportion to each window's squared
     # worst joint error, measured over the whole database every hard_every iterations (demo
@@ -145,7 +147,8 @@ class Trainer:
                 raise UserError(f"{key.replace('_', '-')} '{getattr(cfg, key)}': expected one of {', '.join(allowed)}")
         self.norm = {
             "x_mean": db.x.mean(0).astype(np.float32),
-            "x_std": matcher_scale(db.x, self.x_layout) if cfg.matcher_x else group_std(db.x, feature_groups(self.x_layout)),
+            "x_std": matcher_scale(db.x, self.x_layout) if cfg.x_norm == "matcher" else
+            group_std(db.x, feature_groups(self.x_layout)),
             "y_mean": db.y.mean(0).astype(np.float32), "y_std": group_std(y_np, pose_groups(J)),
             "q_mean": q_np.mean(0).astype(np.float32), "q_std": group_std(q_np, q_groups(J)),
         }
