@@ -229,14 +229,12 @@ class Trainer:
     def losses(self, idx: np.ndarray) -> dict:
         from . import torchfk
         torch = self.torch
-        n = self.t_norm
         B, W = idx.shape
         flat = torch.as_tensor(idx.reshape(-1))
         Yg, Qg, Xg = self.Y[flat], self.Q[flat], self.X[flat]
-        Z = self.compressor(torch.cat([(Yg - n["y_mean"]) / n["y_std"], (Qg - n["q_mean"]) / n["q_std"]], dim=-1))
+        Z = self.encode(Yg, Qg)
         Zd = self.latent_fn(Z) if self.latent_fn else Z
-        decompress = self.decompress_fn or self.decompressor
-        Yt = decompress(torch.cat([(Xg - n["x_mean"]) / n["x_std"], Zd], dim=-1)) * n["out_std"] + n["y_mean"]
+        Yt = self.decode(Xg, Zd, self.decompress_fn or self.decompressor)
         pg, pt = self.fk.split(Yg), self.fk.split(Yt)
         dt = self.db.fps
         L = {}
@@ -290,11 +288,22 @@ class Trainer:
             s = np.concatenate([s, self.rng.choice(self.starts, size=hard, p=self.hard_p)])
         return s[:, None] + np.arange(self.cfg.window)[None, :]
 
+    def encode(self, Y, Q):
+        """z of pose vectors Y and their character-space poses Q (tensors)."""
+        n = self.t_norm
+        return self.compressor(self.torch.cat([(Y - n["y_mean"]) / n["y_std"], (Q - n["q_mean"]) / n["q_std"]], dim=-1))
+
+    def decode(self, X, Z, decompress=None):
+        """Pose vectors of features X and latents Z (tensors), through `decompress` (default the
+        float decompressor)."""
+        n = self.t_norm
+        net = decompress or self.decompressor
+        return net(self.torch.cat([(X - n["x_mean"]) / n["x_std"], Z], dim=-1)) * n["out_std"] + n["y_mean"]
+
     def frame_errors(self) -> np.ndarray:
         """Per database frame, the largest character-space joint position error (m) of the
         current networks."""
         torch = self.torch
-        n = self.t_norm
         s = self.db.joints - 1
         out = []
         self.compressor.eval()
@@ -302,8 +311,7 @@ class Trainer:
         with torch.no_grad():
             for i in range(0, len(self.Y), 8192):
                 Yg, Qg, Xg = self.Y[i:i + 8192], self.Q[i:i + 8192], self.X[i:i + 8192]
-                Z = self.compressor(torch.cat([(Yg - n["y_mean"]) / n["y_std"], (Qg - n["q_mean"]) / n["q_std"]], dim=-1))
-                Yt = self.decompressor(torch.cat([(Xg - n["x_mean"]) / n["x_std"], Z], dim=-1)) * n["out_std"] + n["y_mean"]
+                Yt = self.decode(Xg, self.encode(Yg, Qg))
                 d = torch.linalg.norm(self.fk(Yt)["pos"] - Qg[:, :3 * s].reshape(-1, s, 3), dim=-1)
                 out.append(d.max(dim=-1).values.numpy())
         self.compressor.train()
@@ -370,15 +378,11 @@ class Trainer:
 
     def encode_all(self) -> np.ndarray:
         """z for every frame of the database."""
-        torch = self.torch
-        n = self.t_norm
         self.compressor.eval()
         out = []
-        with torch.no_grad():
+        with self.torch.no_grad():
             for i in range(0, len(self.Y), 8192):
-                Yg, Qg = self.Y[i:i + 8192], self.Q[i:i + 8192]
-                out.append(self.compressor(torch.cat([(Yg - n["y_mean"]) / n["y_std"],
-                                                      (Qg - n["q_mean"]) / n["q_std"]], dim=-1)).numpy())
+                out.append(self.encode(self.Y[i:i + 8192], self.Q[i:i + 8192]).numpy())
         return np.concatenate(out).astype(np.float32)
 
 
