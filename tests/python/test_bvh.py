@@ -69,7 +69,6 @@ def test_missing_file_and_empty_file(tmp_path):
 
 
 def test_save_load_round_trip(tmp_path):
-    rng = np.random.default_rng(0)
     b = bvh.load(MOCAP / "lafan1/walk4_subject1.bvh", max_frames=30)
     out = tmp_path / "rt.bvh"
     bvh.save(out, b.names, b.parents, b.offsets, b.positions, b.rotations, b.frame_time, order="xyz")

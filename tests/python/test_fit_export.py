@@ -6,7 +6,7 @@ import sys
 import numpy as np
 import pytest
 
-from lmm_train import data, database, evaluate, export, fit, lmmfile, skeleton
+from lmm_train import data, database, evaluate, fit, lmmfile, skeleton
 
 TINY = dict(latent=8, compressor_hidden=[32, 32], decompressor_hidden=[48], batch=16, log_every=10,
             checkpoint_every=1000)

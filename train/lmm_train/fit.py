@@ -328,7 +328,6 @@ class Trainer:
 
     # -- the loop ------------------------------------------------------------------------------
     def run(self, iterations: int | None = None) -> dict:
-        torch = self.torch
         total = iterations or self.cfg.iterations
         log_path = self.out / "loss.csv"
         new_log = self.iteration == 0 or not log_path.exists()

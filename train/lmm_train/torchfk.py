@@ -44,7 +44,6 @@ class PoseFK:
         1..J-1 positions [.., J-1, 3], rotations [.., J-1, 3, 3], velocities and angular velocities."""
         p = self.split(y)
         lead = y.shape[:-1]
-        J = self.joints
         lrot = xform_from_xy(p["txy"])
         eye = torch.eye(3, dtype=y.dtype).expand(lead + (1, 3, 3))
         zero = torch.zeros(lead + (1, 3), dtype=y.dtype)
@@ -52,8 +51,6 @@ class PoseFK:
         lpos = torch.cat([zero, p["pos"]], dim=-2)
         lvel = torch.cat([p["rvel"].unsqueeze(-2), p["vel"]], dim=-2)
         lang = torch.cat([p["rang"].unsqueeze(-2), p["ang"]], dim=-2)
-        grot = [None] * J
-        gpos, gvel, gang = [None] * J, [None] * J, [None] * J
         R = lrot.clone()
         P = lpos.clone()
         V = lvel.clone()
