@@ -18,8 +18,8 @@
 
 #include "bench_config.h"
 #include "format/model_impl.h"
-#include "lmm/lmm.h"
 #include "limits.h"
+#include "lmm/lmm.h"
 #include "peers.h"
 
 namespace lmm::bench {
@@ -49,12 +49,14 @@ PlainNetwork plain_network(const Model& m, NetworkRole role) {
 
 // Multiply-adds per pose actually done by a kernel that skips the zero inputs of layers after
 // a ReLU, measured on the given inputs (rows x inputs).
-double sparse_macs(const PlainNetwork& p, const std::vector<float>& inputs, std::size_t rows, double* nonzero_fraction) {
+double sparse_macs(const PlainNetwork& p, const std::vector<float>& inputs, std::size_t rows,
+                   double* nonzero_fraction) {
   double macs = 0.0, nz_sum = 0.0, nz_count = 0.0;
   std::vector<double> v, next;
   for (std::size_t r = 0; r < rows; ++r) {
     v.assign(p.inputs[0], 0.0);
-    for (std::size_t i = 0; i < p.inputs[0]; ++i) v[i] = (double(inputs[r * p.inputs[0] + i]) - p.in_mean[i]) / p.in_std[i];
+    for (std::size_t i = 0; i < p.inputs[0]; ++i)
+      v[i] = (double(inputs[r * p.inputs[0] + i]) - p.in_mean[i]) / p.in_std[i];
     for (std::size_t l = 0; l < p.weights.size(); ++l) {
       std::size_t active = p.inputs[l];
       if (l > 0) {
@@ -205,7 +207,8 @@ void lmm_given(benchmark::State& state, const Model* m, const std::vector<float>
   state.counters["macs_per_pose"] = macs;
 }
 
-void peer_loop(benchmark::State& state, HoldenLoop* peer, const std::vector<float>* inputs, std::size_t in, std::size_t out, double macs) {
+void peer_loop(benchmark::State& state, HoldenLoop* peer, const std::vector<float>* inputs, std::size_t in,
+               std::size_t out, double macs) {
   std::vector<float> y(out);
   const std::size_t n = inputs->size() / in;
   std::size_t k = 0;
@@ -219,8 +222,8 @@ void peer_loop(benchmark::State& state, HoldenLoop* peer, const std::vector<floa
   state.counters["macs_per_pose"] = macs;
 }
 
-void peer_eigen(benchmark::State& state, EigenPeer* peer, const std::vector<float>* inputs, std::size_t in, std::size_t out,
-                std::size_t batch, double macs) {
+void peer_eigen(benchmark::State& state, EigenPeer* peer, const std::vector<float>* inputs, std::size_t in,
+                std::size_t out, std::size_t batch, double macs) {
   std::vector<float> y(out * batch);
   const std::size_t n = inputs->size() / in;
   std::size_t k = 0;
@@ -270,8 +273,9 @@ void register_all(bool quick) {
   double nz = 1.0;
   const double macs_sparse = sparse_macs(s.net, s.peer_inputs, std::min<std::size_t>(s.rows, 512), &nz);
   const double macs_dense = dense_macs(s.net);
-  std::printf("decompressor: %.0f multiply-adds dense, %.0f when skipping zero inputs (%.1f%% of hidden inputs non-zero)\n",
-              macs_dense, macs_sparse, 100.0 * nz);
+  std::printf(
+      "decompressor: %.0f multiply-adds dense, %.0f when skipping zero inputs (%.1f%% of hidden inputs non-zero)\n",
+      macs_dense, macs_sparse, 100.0 * nz);
 
   benchmark::RegisterBenchmark("raw_lookup/sequential", raw_lookup, false);
   benchmark::RegisterBenchmark("raw_lookup/random", raw_lookup, true);
@@ -291,9 +295,11 @@ void register_all(bool quick) {
     }
   }
   const std::size_t in = s.net.inputs.front(), out = s.net.outputs.back();
-  benchmark::RegisterBenchmark("peer/holden_loop/single", peer_loop, s.holden_loop.get(), &s.peer_inputs, in, out, macs_sparse);
+  benchmark::RegisterBenchmark("peer/holden_loop/single", peer_loop, s.holden_loop.get(), &s.peer_inputs, in, out,
+                               macs_sparse);
   if (EigenPeer::available()) {
-    benchmark::RegisterBenchmark("peer/eigen/single", peer_eigen, s.eigen.get(), &s.peer_inputs, in, out, std::size_t(1), macs_dense);
+    benchmark::RegisterBenchmark("peer/eigen/single", peer_eigen, s.eigen.get(), &s.peer_inputs, in, out,
+                                 std::size_t(1), macs_dense);
     for (std::size_t n : kBatches)
       if (n > 1)
         benchmark::RegisterBenchmark(("peer/eigen/batch/" + std::to_string(n)).c_str(), peer_eigen, s.eigen.get(),
@@ -308,7 +314,8 @@ void register_all(bool quick) {
       benchmark::RegisterBenchmark(("lmm_int8/" + name + "/single").c_str(), lmm_single, sparse, false, groups_dense);
       for (std::size_t n : kBatches) {
         if (quick && p == KernelPath::Scalar && n > 64) continue;
-        benchmark::RegisterBenchmark(("lmm_int8/" + name + "/batch/" + std::to_string(n)).c_str(), lmm_batch, sparse, n, groups_dense);
+        benchmark::RegisterBenchmark(("lmm_int8/" + name + "/batch/" + std::to_string(n)).c_str(), lmm_batch, sparse, n,
+                                     groups_dense);
       }
     }
   }
@@ -316,28 +323,42 @@ void register_all(bool quick) {
     double hnz = 1.0;
     const double h_sparse = sparse_macs(s.holden_net, s.holden_inputs, 512, &hnz);
     const double h_dense = dense_macs(s.holden_net);
-    std::printf("reference network: %.0f multiply-adds dense, %.0f skipping zeros (%.1f%% non-zero)\n", h_dense, h_sparse, 100 * hnz);
+    std::printf("reference network: %.0f multiply-adds dense, %.0f skipping zeros (%.1f%% non-zero)\n", h_dense,
+                h_sparse, 100 * hnz);
     for (KernelPath p : paths) {
       const std::string name = kernel_path_name(p);
       const Model* m = s.models.at("holden/" + name).get();
-      benchmark::RegisterBenchmark(("holden_net/lmm/" + name + "/single").c_str(), lmm_given, m, &s.holden_inputs, h_sparse);
+      benchmark::RegisterBenchmark(("holden_net/lmm/" + name + "/single").c_str(), lmm_given, m, &s.holden_inputs,
+                                   h_sparse);
     }
     const std::size_t hin = s.holden_net.inputs.front(), hout = s.holden_net.outputs.back();
-    benchmark::RegisterBenchmark("holden_net/peer/holden_loop/single", peer_loop, s.holden_loop_ref.get(), &s.holden_inputs, hin, hout, h_sparse);
+    benchmark::RegisterBenchmark("holden_net/peer/holden_loop/single", peer_loop, s.holden_loop_ref.get(),
+                                 &s.holden_inputs, hin, hout, h_sparse);
     if (EigenPeer::available())
-      benchmark::RegisterBenchmark("holden_net/peer/eigen/single", peer_eigen, s.eigen_ref.get(), &s.holden_inputs, hin, hout,
-                                   std::size_t(1), h_dense);
+      benchmark::RegisterBenchmark("holden_net/peer/eigen/single", peer_eigen, s.eigen_ref.get(), &s.holden_inputs, hin,
+                                   hout, std::size_t(1), h_dense);
   }
 #if defined(__x86_64__)
-  if (cpu_has(KernelPath::AVX512)) benchmark::RegisterBenchmark("limit/fma/avx512", limit_case<float (*)(std::int64_t)>, &fma_peak_avx512, kLimitMacsAvx512, "macs_per_second");
-  if (cpu_has(KernelPath::AVX2)) benchmark::RegisterBenchmark("limit/fma/avx2", limit_case<float (*)(std::int64_t)>, &fma_peak_avx2, kLimitMacsAvx2, "macs_per_second");
-  benchmark::RegisterBenchmark("limit/fma/sse", limit_case<float (*)(std::int64_t)>, &fma_peak_sse, kLimitMacsSse, "macs_per_second");
+  if (cpu_has(KernelPath::AVX512))
+    benchmark::RegisterBenchmark("limit/fma/avx512", limit_case<float (*)(std::int64_t)>, &fma_peak_avx512,
+                                 kLimitMacsAvx512, "macs_per_second");
+  if (cpu_has(KernelPath::AVX2))
+    benchmark::RegisterBenchmark("limit/fma/avx2", limit_case<float (*)(std::int64_t)>, &fma_peak_avx2, kLimitMacsAvx2,
+                                 "macs_per_second");
+  benchmark::RegisterBenchmark("limit/fma/sse", limit_case<float (*)(std::int64_t)>, &fma_peak_sse, kLimitMacsSse,
+                               "macs_per_second");
   if (cpu_has(KernelPath::AVX512VNNI)) {
-    benchmark::RegisterBenchmark("limit/int8/vnni512", limit_case<std::int32_t (*)(std::int64_t)>, &dot_peak_vnni512, kLimitMacsVnni512, "macs_per_second");
-    benchmark::RegisterBenchmark("limit/int8/vnni256", limit_case<std::int32_t (*)(std::int64_t)>, &dot_peak_vnni256, kLimitMacsVnni256, "macs_per_second");
+    benchmark::RegisterBenchmark("limit/int8/vnni512", limit_case<std::int32_t (*)(std::int64_t)>, &dot_peak_vnni512,
+                                 kLimitMacsVnni512, "macs_per_second");
+    benchmark::RegisterBenchmark("limit/int8/vnni256", limit_case<std::int32_t (*)(std::int64_t)>, &dot_peak_vnni256,
+                                 kLimitMacsVnni256, "macs_per_second");
   }
-  if (cpu_has(KernelPath::AVX512)) benchmark::RegisterBenchmark("limit/int8/avx512bw_maddubs", limit_case<std::int32_t (*)(std::int64_t)>, &dot_peak_avx512bw_maddubs, kLimitMacsMaddubs512, "macs_per_second");
-  if (cpu_has(KernelPath::AVX2)) benchmark::RegisterBenchmark("limit/int8/avx2_maddubs", limit_case<std::int32_t (*)(std::int64_t)>, &dot_peak_avx2_maddubs, kLimitMacsMaddubs, "macs_per_second");
+  if (cpu_has(KernelPath::AVX512))
+    benchmark::RegisterBenchmark("limit/int8/avx512bw_maddubs", limit_case<std::int32_t (*)(std::int64_t)>,
+                                 &dot_peak_avx512bw_maddubs, kLimitMacsMaddubs512, "macs_per_second");
+  if (cpu_has(KernelPath::AVX2))
+    benchmark::RegisterBenchmark("limit/int8/avx2_maddubs", limit_case<std::int32_t (*)(std::int64_t)>,
+                                 &dot_peak_avx2_maddubs, kLimitMacsMaddubs, "macs_per_second");
   if (cpu_has(KernelPath::AVX512)) {
     const std::size_t weight_bytes_f32 = static_cast<std::size_t>(macs_dense) * 4;
     const std::size_t sizes[] = {16u << 10, weight_bytes_f32 / 4, weight_bytes_f32, 8u << 20};
@@ -361,13 +382,17 @@ int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if ((a == "--model" || a == "--raw" || a == "--holden" || a == "--int8") && i + 1 < argc) {
-      (a == "--model" ? suite.options.model : a == "--raw" ? suite.options.raw : a == "--int8" ? suite.options.int8 : suite.options.holden) = argv[++i];
+      (a == "--model"  ? suite.options.model
+       : a == "--raw"  ? suite.options.raw
+       : a == "--int8" ? suite.options.int8
+                       : suite.options.holden) = argv[++i];
     } else if (a == "--quick") {
       quick = true;
     } else if (a == "--help" || a == "-h") {
-      std::printf("usage: lmm_bench --model model.lmm --raw raw.lmm [--int8 model_int8.lmm] [--holden holden.lmm] [--quick]\n"
-                  "                 [benchmark flags]\n"
-                  "  --model  a float32 model (its network also runs the peers); --int8 the same network quantised\n");
+      std::printf(
+          "usage: lmm_bench --model model.lmm --raw raw.lmm [--int8 model_int8.lmm] [--holden holden.lmm] [--quick]\n"
+          "                 [benchmark flags]\n"
+          "  --model  a float32 model (its network also runs the peers); --int8 the same network quantised\n");
       benchmark::Initialize(&argc, argv);
       return 0;
     } else {
@@ -381,7 +406,8 @@ int main(int argc, char** argv) {
   for (KernelPath p : available_kernel_paths()) {
     suite.models[kernel_path_name(p)] = load(suite.options.model, p, true);
     suite.models[std::string(kernel_path_name(p)) + "/dense"] = load(suite.options.model, p, false);
-    if (!suite.options.holden.empty()) suite.models[std::string("holden/") + kernel_path_name(p)] = load(suite.options.holden, p, true);
+    if (!suite.options.holden.empty())
+      suite.models[std::string("holden/") + kernel_path_name(p)] = load(suite.options.holden, p, true);
     if (!suite.options.int8.empty()) {
       suite.models[std::string("int8/") + kernel_path_name(p)] = load(suite.options.int8, p, true);
     }
@@ -393,7 +419,8 @@ int main(int argc, char** argv) {
     return 1;
   }
   if (m.database().frames != suite.raw->database().frames || m.pose_size() != suite.raw->pose_size()) {
-    std::fprintf(stderr, "lmm_bench: %s and %s are not the same database\n", suite.options.model.c_str(), suite.options.raw.c_str());
+    std::fprintf(stderr, "lmm_bench: %s and %s are not the same database\n", suite.options.model.c_str(),
+                 suite.options.raw.c_str());
     return 1;
   }
   const std::uint32_t frames = m.database().frames;

@@ -57,7 +57,8 @@ float fma_peak_sse(std::int64_t iterations) {
 #undef STEP
     __asm__ volatile("" : "+x"(a));
   }
-  __m128 s = _mm_add_ps(_mm_add_ps(_mm_add_ps(c0, c1), _mm_add_ps(c2, c3)), _mm_add_ps(_mm_add_ps(c4, c5), _mm_add_ps(c6, c7)));
+  __m128 s = _mm_add_ps(_mm_add_ps(_mm_add_ps(c0, c1), _mm_add_ps(c2, c3)),
+                        _mm_add_ps(_mm_add_ps(c4, c5), _mm_add_ps(c6, c7)));
   s = _mm_add_ps(s, _mm_add_ps(_mm_add_ps(c8, c9), _mm_add_ps(c10, c11)));
   return _mm_cvtss_f32(s);
 }
@@ -115,7 +116,8 @@ __attribute__((target("avx2"))) std::int32_t dot_peak_avx2_maddubs(std::int64_t 
     c5 = _mm256_add_epi32(c5, _mm256_madd_epi16(_mm256_maddubs_epi16(a2, b1), ones));
     __asm__ volatile("" : "+x"(a0), "+x"(a1), "+x"(a2));
   }
-  __m256i s = _mm256_add_epi32(_mm256_add_epi32(_mm256_add_epi32(c0, c1), _mm256_add_epi32(c2, c3)), _mm256_add_epi32(c4, c5));
+  __m256i s =
+      _mm256_add_epi32(_mm256_add_epi32(_mm256_add_epi32(c0, c1), _mm256_add_epi32(c2, c3)), _mm256_add_epi32(c4, c5));
   return _mm256_extract_epi32(s, 0) + _mm256_extract_epi32(s, 7);
 }
 
@@ -128,8 +130,9 @@ __attribute__((target("avx512f,avx512bw"))) std::int32_t dot_peak_avx512bw_maddu
 #define STEP(i) c##i = _mm512_add_epi32(c##i, _mm512_madd_epi16(_mm512_maddubs_epi16(a##i, b), ones));
     LMM_ACC12(STEP)
 #undef STEP
-    __asm__ volatile("" : "+v"(a0), "+v"(a1), "+v"(a2), "+v"(a3), "+v"(a4), "+v"(a5), "+v"(a6), "+v"(a7), "+v"(a8),
-                     "+v"(a9), "+v"(a10), "+v"(a11));
+    __asm__ volatile(""
+                     : "+v"(a0), "+v"(a1), "+v"(a2), "+v"(a3), "+v"(a4), "+v"(a5), "+v"(a6), "+v"(a7), "+v"(a8),
+                       "+v"(a9), "+v"(a10), "+v"(a11));
   }
   __m512i s = _mm512_add_epi32(_mm512_add_epi32(_mm512_add_epi32(c0, c1), _mm512_add_epi32(c2, c3)),
                                _mm512_add_epi32(_mm512_add_epi32(c4, c5), _mm512_add_epi32(c6, c7)));

@@ -90,9 +90,10 @@ int main(int argc, char** argv) {
     } else if (a == "--bytes-only") {
       bytes_only = true;  // no child processes (under qemu-user, which cannot re-execute itself)
     } else if (a == "--help" || a == "-h") {
-      std::printf("usage: lmm_memory --model model.lmm --raw raw.lmm [--json] [--bytes-only]\n\n"
-                  "Bytes of the raw pose database and of the model + compressed database, the compression\n"
-                  "ratio, and the peak resident memory of a process serving each (minus an empty one's).\n");
+      std::printf(
+          "usage: lmm_memory --model model.lmm --raw raw.lmm [--json] [--bytes-only]\n\n"
+          "Bytes of the raw pose database and of the model + compressed database, the compression\n"
+          "ratio, and the peak resident memory of a process serving each (minus an empty one's).\n");
       return 0;
     } else {
       std::fprintf(stderr, "lmm_memory: unexpected argument '%s'\n", a.c_str());
@@ -122,8 +123,8 @@ int main(int argc, char** argv) {
   const double model_bytes = double(net->parameter_bytes);
   long empty = 0, raw_peak = 0, model_peak = 0;
   if (bytes_only) {
-    std::printf("frames %.0f: raw %.0f bytes, model %.0f + compressed database %.0f bytes, ratio %.3f\n", frames, raw_bytes,
-                model_bytes, db_bytes, raw_bytes / (model_bytes + db_bytes));
+    std::printf("frames %.0f: raw %.0f bytes, model %.0f + compressed database %.0f bytes, ratio %.3f\n", frames,
+                raw_bytes, model_bytes, db_bytes, raw_bytes / (model_bytes + db_bytes));
     return 0;
   }
   if (!run_child(argv[0], "empty", "-", &empty) || !run_child(argv[0], "raw", raw_path, &raw_peak) ||
@@ -133,13 +134,16 @@ int main(int argc, char** argv) {
   }
   const double raw_rss = double(raw_peak - empty) * 1024.0, model_rss = double(model_peak - empty) * 1024.0;
   if (json) {
-    std::printf("{\"frames\": %.0f, \"raw_database_bytes\": %.0f, \"model_bytes\": %.0f, \"compressed_database_bytes\": %.0f, "
-                "\"raw_bytes_per_frame\": %.3f, \"compressed_bytes_per_frame\": %.3f, \"compression_ratio\": %.4f, "
-                "\"raw_peak_rss_bytes\": %.0f, \"model_peak_rss_bytes\": %.0f, \"rss_ratio\": %.4f, \"empty_process_peak_rss_bytes\": %.0f}\n",
-                frames, raw_bytes, model_bytes, db_bytes, raw_bytes / frames, (model_bytes + db_bytes) / frames,
-                raw_bytes / (model_bytes + db_bytes), raw_rss, model_rss, raw_rss / model_rss, double(empty) * 1024.0);
+    std::printf(
+        "{\"frames\": %.0f, \"raw_database_bytes\": %.0f, \"model_bytes\": %.0f, \"compressed_database_bytes\": %.0f, "
+        "\"raw_bytes_per_frame\": %.3f, \"compressed_bytes_per_frame\": %.3f, \"compression_ratio\": %.4f, "
+        "\"raw_peak_rss_bytes\": %.0f, \"model_peak_rss_bytes\": %.0f, \"rss_ratio\": %.4f, "
+        "\"empty_process_peak_rss_bytes\": %.0f}\n",
+        frames, raw_bytes, model_bytes, db_bytes, raw_bytes / frames, (model_bytes + db_bytes) / frames,
+        raw_bytes / (model_bytes + db_bytes), raw_rss, model_rss, raw_rss / model_rss, double(empty) * 1024.0);
   } else {
-    std::printf("frames %.0f\nraw pose database (x + y): %.0f bytes, %.1f per frame\n", frames, raw_bytes, raw_bytes / frames);
+    std::printf("frames %.0f\nraw pose database (x + y): %.0f bytes, %.1f per frame\n", frames, raw_bytes,
+                raw_bytes / frames);
     std::printf("model %.0f + compressed database (x + z) %.0f bytes, %.1f per frame\n", model_bytes, db_bytes,
                 (model_bytes + db_bytes) / frames);
     std::printf("compression ratio (study's formula): %.3f\n", raw_bytes / (model_bytes + db_bytes));

@@ -60,7 +60,8 @@ struct EigenPeer::Impl {
 
 EigenPeer::EigenPeer(const PlainNetwork& net, std::size_t max_batch) : impl_(std::make_unique<Impl>()) {
   for (std::size_t l = 0; l < net.weights.size(); ++l) {
-    impl_->w.push_back(Eigen::Map<const Impl::Matrix>(net.weights[l].data(), Eigen::Index(net.outputs[l]), Eigen::Index(net.inputs[l])));
+    impl_->w.push_back(Eigen::Map<const Impl::Matrix>(net.weights[l].data(), Eigen::Index(net.outputs[l]),
+                                                      Eigen::Index(net.inputs[l])));
     impl_->b.push_back(Eigen::Map<const Eigen::VectorXf>(net.biases[l].data(), Eigen::Index(net.outputs[l])));
     impl_->act.emplace_back(Eigen::Index(net.outputs[l]));
     impl_->batch_act.emplace_back(Eigen::Index(net.outputs[l]), Eigen::Index(max_batch));

@@ -41,9 +41,10 @@ Workspace::Workspace(const Model& model, std::size_t max_batch) noexcept {
   }
   if (max_batch == 0) return;
   const std::size_t floats = max_batch * (inputs + 2 * width);
-  const std::size_t bytes = floats * sizeof(float) + width * sizeof(std::uint32_t) + max_batch * width +
-                            4 * detail::kAlignment;
-  void* memory = std::aligned_alloc(detail::kAlignment, (bytes + detail::kAlignment - 1) / detail::kAlignment * detail::kAlignment);
+  const std::size_t bytes =
+      floats * sizeof(float) + width * sizeof(std::uint32_t) + max_batch * width + 4 * detail::kAlignment;
+  void* memory = std::aligned_alloc(detail::kAlignment,
+                                    (bytes + detail::kAlignment - 1) / detail::kAlignment * detail::kAlignment);
   if (!memory) return;
   std::memset(memory, 0, bytes);
   memory_.reset(memory);
@@ -72,8 +73,8 @@ Status check_finite(Span<const float> v, const char* what) {
 
 Status check_size(Span<const float> v, std::size_t expected, const char* what) {
   if (v.size() == expected) return Status::success();
-  return bad(ErrorCode::InvalidArgument, std::string(what) + " has " + std::to_string(v.size()) + " values, expected " +
-                                             std::to_string(expected));
+  return bad(ErrorCode::InvalidArgument,
+             std::string(what) + " has " + std::to_string(v.size()) + " values, expected " + std::to_string(expected));
 }
 
 Status check_workspace(Workspace& workspace, const detail::PackedNetwork& net) {
@@ -95,9 +96,7 @@ Result<const detail::PackedNetwork*> runnable_network(const Model& model, Networ
 void read_row(const detail::TensorView& t, std::uint32_t frame, float* dst) noexcept {
   const std::size_t base = std::size_t(frame) * t.cols;
   switch (t.dtype) {
-    case DType::F32:
-      std::memcpy(dst, static_cast<const float*>(t.data) + base, t.cols * sizeof(float));
-      return;
+    case DType::F32: std::memcpy(dst, static_cast<const float*>(t.data) + base, t.cols * sizeof(float)); return;
     case DType::F16: {
       const auto* h = static_cast<const std::uint16_t*>(t.data) + base;
       for (std::uint32_t c = 0; c < t.cols; ++c) dst[c] = detail::half_to_float(h[c]);
@@ -162,7 +161,8 @@ const float* run_network(const Model::Impl& m, const detail::PackedNetwork& net,
   return in;
 }
 
-void write_outputs(const detail::PackedNetwork& net, const float* result, std::size_t stride, std::size_t rows, float* y) noexcept {
+void write_outputs(const detail::PackedNetwork& net, const float* result, std::size_t stride, std::size_t rows,
+                   float* y) noexcept {
   for (std::size_t r = 0; r < rows; ++r) {
     const float* src = result + r * stride;
     float* dst = y + r * net.outputs;
@@ -170,9 +170,9 @@ void write_outputs(const detail::PackedNetwork& net, const float* result, std::s
       std::memcpy(dst, src, net.outputs * sizeof(float));
     } else {
       for (std::uint32_t o = 0; o < net.outputs; ++o) {
-      const float scaled = src[o] * net.output_std[o];  // a product, then a sum, as the format defines
-      dst[o] = scaled + net.output_mean[o];
-    }
+        const float scaled = src[o] * net.output_std[o];  // a product, then a sum, as the format defines
+        dst[o] = scaled + net.output_mean[o];
+      }
     }
   }
 }
@@ -254,7 +254,8 @@ Status decompress_frames(const Model& model, Span<const std::uint32_t> frames, W
   return Status::success();
 }
 
-Status evaluate_network(const Model& model, NetworkRole role, Span<const float> input, Workspace& workspace, Span<float> output) {
+Status evaluate_network(const Model& model, NetworkRole role, Span<const float> input, Workspace& workspace,
+                        Span<float> output) {
   const detail::WorkspaceAccess ws(workspace);
   const Model::Impl& m = model.impl();
   auto net = runnable_network(model, role);

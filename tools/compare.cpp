@@ -62,15 +62,16 @@ constexpr const char* kUsage = "usage: lmm compare MODEL RAW [--json] [--worst N
 
 int command_compare(const std::vector<std::string>& args) {
   if (wants_help(args)) {
-    std::printf("%s\n"
-                "Decompresses every frame of MODEL's database, decodes it and the raw pose vectors of RAW\n"
-                "with forward kinematics, and prints the joint errors (cm: mean, p95, p99, p99.9, max), the\n"
-                "rotation error (degrees), each joint's errors, the bytes and the compression ratio, as\n"
-                "'lmm_train evaluate' does.\n\n"
-                "  --json      one JSON object instead of text (the keys of 'lmm_train evaluate --json')\n"
-                "  --worst N   also the N frames of largest joint error and each clip's max and p99.9\n"
-                "              (default 0: none)\n",
-                kUsage);
+    std::printf(
+        "%s\n"
+        "Decompresses every frame of MODEL's database, decodes it and the raw pose vectors of RAW\n"
+        "with forward kinematics, and prints the joint errors (cm: mean, p95, p99, p99.9, max), the\n"
+        "rotation error (degrees), each joint's errors, the bytes and the compression ratio, as\n"
+        "'lmm_train evaluate' does.\n\n"
+        "  --json      one JSON object instead of text (the keys of 'lmm_train evaluate --json')\n"
+        "  --worst N   also the N frames of largest joint error and each clip's max and p99.9\n"
+        "              (default 0: none)\n",
+        kUsage);
     return 0;
   }
   std::vector<std::string> files;
@@ -115,11 +116,13 @@ int command_compare(const std::vector<std::string>& args) {
     return 1;
   }
   if (model->skeleton().names != raw->skeleton().names || model->pose_size() != raw->pose_size()) {
-    std::fprintf(stderr, "lmm compare: %s and %s have different skeletons or pose layouts\n", files[0].c_str(), files[1].c_str());
+    std::fprintf(stderr, "lmm compare: %s and %s have different skeletons or pose layouts\n", files[0].c_str(),
+                 files[1].c_str());
     return 1;
   }
   if (db.frames != rdb.frames) {
-    std::fprintf(stderr, "lmm compare: %s has %u frames, %s %u\n", files[0].c_str(), db.frames, files[1].c_str(), rdb.frames);
+    std::fprintf(stderr, "lmm compare: %s has %u frames, %s %u\n", files[0].c_str(), db.frames, files[1].c_str(),
+                 rdb.frames);
     return 1;
   }
   const std::size_t joints = model->skeleton().joint_count();
@@ -130,7 +133,8 @@ int command_compare(const std::vector<std::string>& args) {
     return 1;
   }
   if (joints < 2) {
-    std::fprintf(stderr, "lmm compare: %s has no joints besides the simulation bone: nothing to compare\n", files[0].c_str());
+    std::fprintf(stderr, "lmm compare: %s has no joints besides the simulation bone: nothing to compare\n",
+                 files[0].c_str());
     return 1;
   }
   const NetworkInfo* net = model->network(NetworkRole::Decompressor);
@@ -158,7 +162,8 @@ int command_compare(const std::vector<std::string>& args) {
     const std::size_t n = std::min<std::size_t>(batch, db.frames - start);
     for (std::size_t i = 0; i < n; ++i) frames[i] = start + static_cast<std::uint32_t>(i);
     const auto t0 = std::chrono::steady_clock::now();
-    Status st = decompress_frames(*model, Span<const std::uint32_t>(frames.data(), n), ws, Span<float>(y.data(), n * ys));
+    Status st =
+        decompress_frames(*model, Span<const std::uint32_t>(frames.data(), n), ws, Span<float>(y.data(), n * ys));
     seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     if (!st) {
       std::fprintf(stderr, "lmm compare: %s\n", st.message().c_str());
@@ -244,12 +249,14 @@ int command_compare(const std::vector<std::string>& args) {
     std::vector<std::size_t> order(db.frames);
     for (std::size_t f = 0; f < order.size(); ++f) order[f] = f;
     // Stable: equal errors keep frame order, as numpy's argsort(kind="stable") of -max.
-    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return frame_max[a] > frame_max[b]; });
+    std::stable_sort(order.begin(), order.end(),
+                     [&](std::size_t a, std::size_t b) { return frame_max[a] > frame_max[b]; });
     for (std::size_t k = 0; k < std::min<std::size_t>(worst, order.size()); ++k) {
       const std::size_t f = order[k];
       const long c = clip_of[f];
       const Clip* clip = c >= 0 ? &db.clips[std::size_t(c)] : nullptr;
-      worst_frames.push_back({clip ? clip->name : std::string(), clip ? f - clip->start : f, f, frame_joint[f], double(frame_max[f])});
+      worst_frames.push_back(
+          {clip ? clip->name : std::string(), clip ? f - clip->start : f, f, frame_joint[f], double(frame_max[f])});
     }
     for (const Clip& c : db.clips) {
       const std::uint32_t s = std::min(c.start, db.frames), e = std::min(c.end, db.frames);
@@ -309,7 +316,8 @@ int command_compare(const std::vector<std::string>& args) {
     return 0;
   }
   std::printf("frames %u, joints %zu, kernel path %s\n", db.frames, nj, kernel_path_name(model->kernel_path()));
-  std::printf("joint error (cm): mean %.4f, p95 %.4f, p99 %.4f, p99.9 %.4f, max %.4f\n", pos_mean, p95, p99, p999, pos_max);
+  std::printf("joint error (cm): mean %.4f, p95 %.4f, p99 %.4f, p99.9 %.4f, max %.4f\n", pos_mean, p95, p99, p999,
+              pos_max);
   std::printf("rotation error (deg): mean %.4f, p99 %.4f\n", rot_mean, rot_p99);
   std::printf("bytes: raw %.0f, compressed %.0f (model %zu + database %.0f), ratio %.3f\n", raw_bytes, compressed,
               net->parameter_bytes, database_bytes, raw_bytes / compressed);

@@ -53,7 +53,9 @@ void write_joint(std::FILE* f, const Skeleton& s, std::size_t j, int depth) {
       write_joint(f, s, c, depth + 1);
     }
   }
-  if (leaf) std::fprintf(f, "%s\tEnd Site\n%s\t{\n%s\t\tOFFSET 0 0 0\n%s\t}\n", ind.c_str(), ind.c_str(), ind.c_str(), ind.c_str());
+  if (leaf)
+    std::fprintf(f, "%s\tEnd Site\n%s\t{\n%s\t\tOFFSET 0 0 0\n%s\t}\n", ind.c_str(), ind.c_str(), ind.c_str(),
+                 ind.c_str());
   std::fprintf(f, "%s}\n", ind.c_str());
 }
 
@@ -67,9 +69,10 @@ void depth_first(const Skeleton& s, std::size_t j, std::vector<std::size_t>* ord
 
 int command_decompress(const std::vector<std::string>& args) {
   if (wants_help(args)) {
-    std::printf("usage: lmm decompress MODEL --clip N --out FILE.bvh\n\n"
-                "Decompresses clip N of MODEL's database and writes it as BVH (centimetres, Z Y X rotation\n"
-                "channels), the simulation bone as the root, moving by the integrated root velocity.\n");
+    std::printf(
+        "usage: lmm decompress MODEL --clip N --out FILE.bvh\n\n"
+        "Decompresses clip N of MODEL's database and writes it as BVH (centimetres, Z Y X rotation\n"
+        "channels), the simulation bone as the root, moving by the integrated root velocity.\n");
     return 0;
   }
   std::string path, out;

@@ -22,7 +22,8 @@ constexpr const char* kUsage =
     "usage: lmm eval MODEL IN.f32 OUT.f32 [--role decompressor|compressor|stepper|projector]\n";
 
 bool parse_role(const std::string& s, NetworkRole* role) {
-  for (NetworkRole r : {NetworkRole::Decompressor, NetworkRole::Compressor, NetworkRole::Stepper, NetworkRole::Projector}) {
+  for (NetworkRole r :
+       {NetworkRole::Decompressor, NetworkRole::Compressor, NetworkRole::Stepper, NetworkRole::Projector}) {
     if (s == network_role_name(r)) {
       *role = r;
       return true;
@@ -59,14 +60,15 @@ void byte_swap(std::vector<float>* v) {
 
 int command_eval(const std::vector<std::string>& args) {
   if (wants_help(args)) {
-    std::printf("%s\n"
-                "Evaluates one network of MODEL with the runtime on every row of IN.f32 (raw\n"
-                "little-endian float32, rows of the network's input size, in the network's own units) and\n"
-                "writes the outputs to OUT.f32 (rows of the output size), through a temporary file renamed\n"
-                "into place. OUT may not be MODEL or IN.\n\n"
-                "  --role R   the network: decompressor, compressor, stepper or projector\n"
-                "             (default decompressor)\n",
-                kUsage);
+    std::printf(
+        "%s\n"
+        "Evaluates one network of MODEL with the runtime on every row of IN.f32 (raw\n"
+        "little-endian float32, rows of the network's input size, in the network's own units) and\n"
+        "writes the outputs to OUT.f32 (rows of the output size), through a temporary file renamed\n"
+        "into place. OUT may not be MODEL or IN.\n\n"
+        "  --role R   the network: decompressor, compressor, stepper or projector\n"
+        "             (default decompressor)\n",
+        kUsage);
     return 0;
   }
   std::vector<std::string> files;

@@ -19,10 +19,10 @@ namespace {
 
 // The skeleton of the reference implementation's LaFAN1 database: the simulation bone and the
 // 22 LaFAN1 joints, in BVH order (the order its pose vector uses).
-const char* const kLafanNames[] = {"Simulation", "Hips", "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToe", "RightUpLeg",
-                                   "RightLeg", "RightFoot", "RightToe", "Spine", "Spine1", "Spine2", "Neck", "Head",
-                                   "LeftShoulder", "LeftArm", "LeftForeArm", "LeftHand", "RightShoulder", "RightArm",
-                                   "RightForeArm", "RightHand"};
+const char* const kLafanNames[] = {
+    "Simulation", "Hips",        "LeftUpLeg", "LeftLeg",       "LeftFoot", "LeftToe",      "RightUpLeg", "RightLeg",
+    "RightFoot",  "RightToe",    "Spine",     "Spine1",        "Spine2",   "Neck",         "Head",       "LeftShoulder",
+    "LeftArm",    "LeftForeArm", "LeftHand",  "RightShoulder", "RightArm", "RightForeArm", "RightHand"};
 const std::int16_t kLafanParents[] = {-1, 0, 1, 2, 3, 4, 1, 6, 7, 8, 1, 10, 11, 12, 13, 12, 15, 16, 17, 12, 19, 20, 21};
 
 class Reader {
@@ -57,10 +57,11 @@ class Reader {
 
 int command_import_holden(const std::vector<std::string>& args) {
   if (wants_help(args)) {
-    std::printf("usage: lmm import-holden FILE.bin OUT.lmm [--role decompressor|stepper|projector]\n\n"
-                "Converts a network file of the reference implementation (Holden's Motion-Matching:\n"
-                "decompressor.bin, stepper.bin, projector.bin) into an lmm model with the LaFAN1 skeleton,\n"
-                "the standard x layout (27 features) and a latent of 32. The role defaults from the file name.\n");
+    std::printf(
+        "usage: lmm import-holden FILE.bin OUT.lmm [--role decompressor|stepper|projector]\n\n"
+        "Converts a network file of the reference implementation (Holden's Motion-Matching:\n"
+        "decompressor.bin, stepper.bin, projector.bin) into an lmm model with the LaFAN1 skeleton,\n"
+        "the standard x layout (27 features) and a latent of 32. The role defaults from the file name.\n");
     return 0;
   }
   std::vector<std::string> files;
@@ -81,7 +82,9 @@ int command_import_holden(const std::vector<std::string>& args) {
   }
   const std::string& in = files[0];
   if (role_name.empty()) {
-    role_name = in.find("stepper") != std::string::npos ? "stepper" : in.find("projector") != std::string::npos ? "projector" : "decompressor";
+    role_name = in.find("stepper") != std::string::npos     ? "stepper"
+                : in.find("projector") != std::string::npos ? "projector"
+                                                            : "decompressor";
   }
   int role = 1;
   if (role_name == "stepper") {
@@ -101,15 +104,17 @@ int command_import_holden(const std::vector<std::string>& args) {
   NetworkSpec net;
   net.role = role;
   std::uint32_t layers = 0;
-  if (!r.array(&net.input_mean) || !r.array(&net.input_std) || !r.array(&net.output_mean) || !r.array(&net.output_std) ||
-      !r.u32(&layers) || layers == 0 || layers > 64) {
-    std::fprintf(stderr, "lmm import-holden: %s: not a network file of the reference layout (bad header)\n", in.c_str());
+  if (!r.array(&net.input_mean) || !r.array(&net.input_std) || !r.array(&net.output_mean) ||
+      !r.array(&net.output_std) || !r.u32(&layers) || layers == 0 || layers > 64) {
+    std::fprintf(stderr, "lmm import-holden: %s: not a network file of the reference layout (bad header)\n",
+                 in.c_str());
     return 1;
   }
   for (std::uint32_t l = 0; l < layers; ++l) {
     std::uint32_t rows = 0, cols = 0;
     std::vector<float> w, b;
-    if (!r.u32(&rows) || !r.u32(&cols) || !r.floats(std::uint64_t(rows) * cols, &w) || !r.array(&b) || b.size() != cols) {
+    if (!r.u32(&rows) || !r.u32(&cols) || !r.floats(std::uint64_t(rows) * cols, &w) || !r.array(&b) ||
+        b.size() != cols) {
       std::fprintf(stderr, "lmm import-holden: %s: layer %u is truncated or inconsistent\n", in.c_str(), l + 1);
       return 1;
     }
@@ -121,19 +126,23 @@ int command_import_holden(const std::vector<std::string>& args) {
     layer.weight.cols = rows;
     layer.weight.f32.resize(w.size());
     for (std::uint32_t i = 0; i < rows; ++i)  // input-major -> [outputs, inputs]
-      for (std::uint32_t o = 0; o < cols; ++o) layer.weight.f32[std::size_t(o) * rows + i] = w[std::size_t(i) * cols + o];
+      for (std::uint32_t o = 0; o < cols; ++o)
+        layer.weight.f32[std::size_t(o) * rows + i] = w[std::size_t(i) * cols + o];
     layer.bias = std::move(b);
     net.layers.push_back(std::move(layer));
   }
   if (r.pos() != r.size()) {
-    std::fprintf(stderr, "lmm import-holden: %s: %zu unexpected bytes after the last layer\n", in.c_str(), r.size() - r.pos());
+    std::fprintf(stderr, "lmm import-holden: %s: %zu unexpected bytes after the last layer\n", in.c_str(),
+                 r.size() - r.pos());
     return 1;
   }
   // The reference stores std 0 for constant dimensions. An input of std 0 is constant, so any
   // divisor gives the same (zero) normalised value: 1. An output of std 0 is always its mean,
   // which the format says as it is (an output std of 0); 1 would emit the raw, untrained value.
-  for (float& s : net.input_std) if (!(s > 0.0f)) s = 1.0f;
-  for (float& s : net.output_std) if (!(s >= 0.0f)) s = 0.0f;
+  for (float& s : net.input_std)
+    if (!(s > 0.0f)) s = 1.0f;
+  for (float& s : net.output_std)
+    if (!(s >= 0.0f)) s = 0.0f;
 
   ModelSpec spec;
   spec.producer = "lmm import-holden " + in;

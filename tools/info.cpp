@@ -31,7 +31,8 @@ namespace {
 
 void print_tensor(Json& j, const char* key, const TensorInfo& t) {
   j.begin_object(key).value("present", t.present);
-  if (t.present) j.value("dtype", dtype_name(t.dtype)).value("rows", t.rows).value("cols", t.cols).value("bytes", t.bytes);
+  if (t.present)
+    j.value("dtype", dtype_name(t.dtype)).value("rows", t.rows).value("cols", t.cols).value("bytes", t.bytes);
   j.end_object();
 }
 
@@ -44,7 +45,10 @@ std::string info_json(const Model& m) {
   for (KernelPath p : available_kernel_paths()) j.value(nullptr, kernel_path_name(p));
   j.end_array();
   const Skeleton& s = m.skeleton();
-  j.begin_object("skeleton").value("joints", s.joint_count()).value("fps", double(s.fps)).value("source_fps", double(s.source_fps));
+  j.begin_object("skeleton")
+      .value("joints", s.joint_count())
+      .value("fps", double(s.fps))
+      .value("source_fps", double(s.source_fps));
   j.begin_array("names");
   for (const std::string& n : s.names) j.value(nullptr, n);
   j.end_array().end_object();
@@ -56,9 +60,15 @@ std::string info_json(const Model& m) {
     j.value("parameter_bytes", n.parameter_bytes).value("multiply_adds", n.multiply_adds());
     j.begin_array("layers");
     for (const LayerInfo& l : n.layers) {
-      j.begin_object().value("inputs", l.inputs).value("outputs", l.outputs).value("activation", activation_name(l.activation));
+      j.begin_object()
+          .value("inputs", l.inputs)
+          .value("outputs", l.outputs)
+          .value("activation", activation_name(l.activation));
       j.value("dtype", dtype_name(l.dtype)).value("parameter_bytes", l.parameter_bytes);
-      if (l.quantised_input) j.value("input_scale", double(l.input_scale)).value("input_qmin", l.input_qmin).value("input_qmax", l.input_qmax);
+      if (l.quantised_input)
+        j.value("input_scale", double(l.input_scale))
+            .value("input_qmin", l.input_qmin)
+            .value("input_qmax", l.input_qmax);
       j.end_object();
     }
     j.end_array().end_object();
@@ -89,7 +99,8 @@ void print_info_text(const Model& m) {
   for (KernelPath p : available_kernel_paths()) std::printf(" %s", kernel_path_name(p));
   std::printf(")\n");
   const Skeleton& s = m.skeleton();
-  std::printf("skeleton: %zu joints, %.3g fps (captured at %.3g)\n", s.joint_count(), double(s.fps), double(s.source_fps));
+  std::printf("skeleton: %zu joints, %.3g fps (captured at %.3g)\n", s.joint_count(), double(s.fps),
+              double(s.source_fps));
   std::printf("vectors: x %u, y %u, z %u\n", m.feature_size(), m.pose_size(), m.latent_size());
   std::size_t total = 0;
   for (const NetworkInfo& n : m.networks()) {
@@ -111,15 +122,17 @@ void print_info_text(const Model& m) {
   std::printf("database: %u frames in %zu clips\n", d.frames, d.clips.size());
   const std::pair<const char*, const TensorInfo*> tensors[] = {{"x", &d.x}, {"z", &d.z}, {"y", &d.y}};
   for (const auto& [name, t] : tensors)
-    if (t->present) std::printf("  %s: %u x %u %s, %zu bytes\n", name, t->rows, t->cols, dtype_name(t->dtype), t->bytes);
+    if (t->present)
+      std::printf("  %s: %u x %u %s, %zu bytes\n", name, t->rows, t->cols, dtype_name(t->dtype), t->bytes);
 }
 
 }  // namespace
 
 int command_info(const std::vector<std::string>& args) {
   if (wants_help(args)) {
-    std::printf("usage: lmm info FILE [--json]\n\nDescribes a model file: networks, layers, dtypes, parameter bytes,\n"
-                "database frames and bytes, and the kernel path this machine uses.\n");
+    std::printf(
+        "usage: lmm info FILE [--json]\n\nDescribes a model file: networks, layers, dtypes, parameter bytes,\n"
+        "database frames and bytes, and the kernel path this machine uses.\n");
     return 0;
   }
   std::string path;
@@ -153,7 +166,8 @@ int command_info(const std::vector<std::string>& args) {
 
 int command_verify(const std::vector<std::string>& args) {
   if (wants_help(args)) {
-    std::printf("usage: lmm verify FILE\n\nExit status 0 when FILE is a valid lmm model; otherwise 1 and the reason.\n");
+    std::printf(
+        "usage: lmm verify FILE\n\nExit status 0 when FILE is a valid lmm model; otherwise 1 and the reason.\n");
     return 0;
   }
   if (args.size() != 1) {
@@ -162,7 +176,8 @@ int command_verify(const std::vector<std::string>& args) {
   }
   auto model = Model::load_file(args[0]);
   if (!model) {
-    std::fprintf(stderr, "invalid: %s (%s)\n", model.status().message().c_str(), error_code_name(model.status().code()));
+    std::fprintf(stderr, "invalid: %s (%s)\n", model.status().message().c_str(),
+                 error_code_name(model.status().code()));
     return 1;
   }
   std::printf("ok: %s\n", args[0].c_str());

@@ -47,7 +47,8 @@ std::vector<std::uint8_t> serialize(const ModelSpec& spec) {
       flatbuffers::Offset<fb::ActivationQuant> quant;
       if (l.quantised_input)
         quant = fb::CreateActivationQuant(b, l.input_scale, l.input_qmin, l.input_qmax, b.CreateString("test"));
-      layers.push_back(fb::CreateDense(b, l.inputs, l.outputs, static_cast<fb::Activation>(l.activation), w, bias, quant));
+      layers.push_back(
+          fb::CreateDense(b, l.inputs, l.outputs, static_cast<fb::Activation>(l.activation), w, bias, quant));
     }
     auto lv = b.CreateVector(layers);
     auto im = aligned(b, n.input_mean), is = aligned(b, n.input_std);
@@ -102,7 +103,7 @@ Status write_model_file(const std::string& path, const ModelSpec& spec) {
 
 std::vector<SegmentSpec> feature_segments(std::uint32_t* size) {
   const std::pair<const char*, std::uint32_t> parts[] = {
-      {"left_foot_position", 3}, {"right_foot_position", 3}, {"left_foot_velocity", 3}, {"right_foot_velocity", 3},
+      {"left_foot_position", 3}, {"right_foot_position", 3}, {"left_foot_velocity", 3},  {"right_foot_velocity", 3},
       {"hip_velocity", 3},       {"trajectory_position", 6}, {"trajectory_direction", 6}};
   std::vector<SegmentSpec> out;
   std::uint32_t offset = 0;
@@ -116,10 +117,13 @@ std::vector<SegmentSpec> feature_segments(std::uint32_t* size) {
 
 std::vector<SegmentSpec> pose_segments(std::uint32_t joints, std::uint32_t* size) {
   const std::uint32_t s = joints - 1;
-  const std::pair<const char*, std::uint32_t> parts[] = {
-      {"local_position", 3 * s},         {"local_rotation_xform_xy", 6 * s}, {"local_velocity", 3 * s},
-      {"local_angular_velocity", 3 * s}, {"root_velocity", 3},               {"root_angular_velocity", 3},
-      {"contacts", 2}};
+  const std::pair<const char*, std::uint32_t> parts[] = {{"local_position", 3 * s},
+                                                         {"local_rotation_xform_xy", 6 * s},
+                                                         {"local_velocity", 3 * s},
+                                                         {"local_angular_velocity", 3 * s},
+                                                         {"root_velocity", 3},
+                                                         {"root_angular_velocity", 3},
+                                                         {"contacts", 2}};
   std::vector<SegmentSpec> out;
   std::uint32_t offset = 0;
   for (const auto& [name, n] : parts) {

@@ -23,8 +23,8 @@ Status decompress_frame(const Model& model, std::uint32_t frame, Workspace& ws, 
 
 // `rows` characters at once: x is rows x feature_size, z rows x latent_size, y rows x pose_size,
 // all row-major.
-Status decompress_batch(const Model& model, std::size_t rows, Span<const float> x, Span<const float> z,
-                        Workspace& ws, Span<float> y);
+Status decompress_batch(const Model& model, std::size_t rows, Span<const float> x, Span<const float> z, Workspace& ws,
+                        Span<float> y);
 
 // The frames given, at once: y is frames.size() x pose_size.
 Status decompress_frames(const Model& model, Span<const std::uint32_t> frames, Workspace& ws, Span<float> y);

@@ -9,8 +9,8 @@ namespace lmm {
 
 enum class KernelPath : int {
   Auto = 0,
-  Scalar,      // plain C++, every target
-  SSE2,        // x86-64 baseline
+  Scalar,  // plain C++, every target
+  SSE2,    // x86-64 baseline
   SSE41,
   AVX2,        // AVX2 + FMA
   AVXVNNI,     // AVX2 + FMA + AVX-VNNI (int8 vpdpbusd on 256-bit registers)

@@ -15,14 +15,11 @@ class Span {
   constexpr Span(T* data, std::size_t size) noexcept : data_(data), size_(size) {}
   template <std::size_t N>
   constexpr Span(T (&array)[N]) noexcept : data_(array), size_(N) {}
-  template <class U, class A,
-            class = std::enable_if_t<std::is_convertible<U (*)[], T (*)[]>::value>>
+  template <class U, class A, class = std::enable_if_t<std::is_convertible<U (*)[], T (*)[]>::value>>
   Span(std::vector<U, A>& v) noexcept : data_(v.data()), size_(v.size()) {}
-  template <class U, class A,
-            class = std::enable_if_t<std::is_convertible<const U (*)[], T (*)[]>::value>>
+  template <class U, class A, class = std::enable_if_t<std::is_convertible<const U (*)[], T (*)[]>::value>>
   Span(const std::vector<U, A>& v) noexcept : data_(v.data()), size_(v.size()) {}
-  template <class U, std::size_t N,
-            class = std::enable_if_t<std::is_convertible<U (*)[], T (*)[]>::value>>
+  template <class U, std::size_t N, class = std::enable_if_t<std::is_convertible<U (*)[], T (*)[]>::value>>
   constexpr Span(std::array<U, N>& a) noexcept : data_(a.data()), size_(N) {}
   template <class U, class = std::enable_if_t<std::is_convertible<U (*)[], T (*)[]>::value>>
   constexpr Span(const Span<U>& other) noexcept : data_(other.data()), size_(other.size()) {}
@@ -33,9 +30,7 @@ class Span {
   constexpr T& operator[](std::size_t i) const noexcept { return data_[i]; }
   constexpr T* begin() const noexcept { return data_; }
   constexpr T* end() const noexcept { return data_ + size_; }
-  constexpr Span subspan(std::size_t offset, std::size_t count) const noexcept {
-    return Span(data_ + offset, count);
-  }
+  constexpr Span subspan(std::size_t offset, std::size_t count) const noexcept { return Span(data_ + offset, count); }
 
  private:
   T* data_ = nullptr;

@@ -42,12 +42,13 @@ Result<Model> finish_load(std::unique_ptr<Model::Impl> impl, const LoadOptions& 
   if (size == 0) return error(ErrorCode::Truncated, name, "the file is empty");
   if (size < 12) return error(ErrorCode::Truncated, name, "only ", size, " bytes, too short for an lmm model");
   if (std::memcmp(data + 8, fb::ModelIdentifier(), 4) != 0) {
-    return error(ErrorCode::WrongIdentifier, name, "not an lmm model (file identifier is not '",
-                 fb::ModelIdentifier(), "')");
+    return error(ErrorCode::WrongIdentifier, name, "not an lmm model (file identifier is not '", fb::ModelIdentifier(),
+                 "')");
   }
   const std::uint64_t declared = std::uint64_t(read_u32(data)) + 4;
   if (declared > size)
-    return error(ErrorCode::Truncated, name, "truncated: the header declares ", declared, " bytes, the file has ", size);
+    return error(ErrorCode::Truncated, name, "truncated: the header declares ", declared, " bytes, the file has ",
+                 size);
   if (declared < size)
     return error(ErrorCode::CorruptFile, name, size - declared, " unexpected bytes after the ", declared,
                  " bytes the header declares");
@@ -58,8 +59,8 @@ Result<Model> finish_load(std::unique_ptr<Model::Impl> impl, const LoadOptions& 
   const std::uint32_t version = impl->root->format_version();
   if (version == 0) return error(ErrorCode::CorruptFile, name, "format_version is missing");
   if (version > kFormatVersion)
-    return error(ErrorCode::UnsupportedVersion, name, "format version ", version,
-                 " is newer than this runtime reads (", kFormatVersion, "): update lmm");
+    return error(ErrorCode::UnsupportedVersion, name, "format version ", version, " is newer than this runtime reads (",
+                 kFormatVersion, "): update lmm");
 
   KernelPath path = options.kernel_path == KernelPath::Auto ? default_kernel_path() : options.kernel_path;
   if (!kernel_path_available(path))
@@ -91,8 +92,7 @@ Result<Model> Model::load_memory(Span<const std::uint8_t> bytes, const LoadOptio
 Result<Model> Model::load_file(const std::string& path, const LoadOptions& options) {
   try {
     struct stat info {};
-    if (::stat(path.c_str(), &info) != 0)
-      return error(ErrorCode::IoError, path, "cannot open: ", std::strerror(errno));
+    if (::stat(path.c_str(), &info) != 0) return error(ErrorCode::IoError, path, "cannot open: ", std::strerror(errno));
     if (S_ISDIR(info.st_mode)) return error(ErrorCode::IoError, path, "is a directory, not a model file");
     std::FILE* f = std::fopen(path.c_str(), "rb");
     if (!f) return error(ErrorCode::IoError, path, "cannot open: ", std::strerror(errno));

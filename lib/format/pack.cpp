@@ -37,7 +37,8 @@ void pack_float_layer(const fb::Dense* d, PackedDense& p, bool skip_zero_inputs,
     double bias = d->bias()->Get(o);
     const std::uint32_t b = o / (block_panels * kPanel);
     const std::uint32_t width = p.block_width(b);
-    float* column = p.weights.data() + std::size_t(b) * block_panels * kPanel * p.inputs + (o - b * block_panels * kPanel);
+    float* column =
+        p.weights.data() + std::size_t(b) * block_panels * kPanel * p.inputs + (o - b * block_panels * kPanel);
     for (std::uint32_t i = 0; i < p.inputs; ++i) {
       double wi = w[std::size_t(o) * p.inputs + i];
       if (in_std) {
@@ -157,7 +158,8 @@ Status pack_networks(Model::Impl& m, const LoadOptions& options) {
     bool any_int8 = false;
     for (const fb::Dense* d : *net->layers()) any_int8 = any_int8 || d->weight()->dtype() == fb::DType_I8;
     if (any_int8) {
-      pack_int8_network(net, packed.get(), options.skip_zero_inputs, m.kernels->block_panels, m.kernels->block_panels_i8);
+      pack_int8_network(net, packed.get(), options.skip_zero_inputs, m.kernels->block_panels,
+                        m.kernels->block_panels_i8);
     } else {
       pack_float_network(net, packed.get(), options.skip_zero_inputs, m.kernels->block_panels);
     }

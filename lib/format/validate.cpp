@@ -42,7 +42,9 @@ std::int64_t first_non_finite(const float* v, std::uint64_t n) noexcept {
 Status check_finite_vector(const flatbuffers::Vector<float>* v, const std::string& what) {
   if (!v) return Status::success();
   const std::int64_t bad = first_non_finite(v->data(), v->size());
-  if (bad >= 0) return invalid(what, ": value ", bad, " is ", v->Get(static_cast<flatbuffers::uoffset_t>(bad)), ", expected a finite number");
+  if (bad >= 0)
+    return invalid(what, ": value ", bad, " is ", v->Get(static_cast<flatbuffers::uoffset_t>(bad)),
+                   ", expected a finite number");
   return Status::success();
 }
 
@@ -51,7 +53,8 @@ Status check_scales(const fb::Tensor* t, std::uint64_t expected, const std::stri
     return invalid(what, ": has ", length(t->scales()), " scales, expected ", expected);
   for (std::uint64_t i = 0; i < expected; ++i) {
     const float s = t->scales()->Get(static_cast<flatbuffers::uoffset_t>(i));
-    if (!(std::isfinite(s) && s > 0.0f)) return invalid(what, ": scale ", i, " is ", s, ", expected a positive finite number");
+    if (!(std::isfinite(s) && s > 0.0f))
+      return invalid(what, ": scale ", i, " is ", s, ", expected a positive finite number");
   }
   if (t->offsets() && length(t->offsets()) != expected)
     return invalid(what, ": has ", length(t->offsets()), " offsets, expected ", expected);
@@ -103,11 +106,9 @@ Status check_tensor(const fb::Tensor* t, const std::string& what, std::uint64_t 
   if (t->rows() != rows || t->cols() != cols)
     return invalid(what, ": shape is ", t->rows(), " x ", t->cols(), ", expected ", rows, " x ", cols);
   const std::uint64_t expected = expected_values(t->dtype(), rows, cols);
-  if (stored_values(t) != expected)
-    return invalid(what, " have ", stored_values(t), " values, expected ", expected);
+  if (stored_values(t) != expected) return invalid(what, " have ", stored_values(t), " values, expected ", expected);
   switch (t->dtype()) {
-    case fb::DType_F32:
-      return check_finite_vector(t->f32(), what);
+    case fb::DType_F32: return check_finite_vector(t->f32(), what);
     case fb::DType_F16:
       for (std::uint64_t i = 0; i < expected; ++i)
         if (((t->f16()->Get(static_cast<flatbuffers::uoffset_t>(i)) >> 10) & 0x1F) == 0x1F)
@@ -175,8 +176,10 @@ Status check_skeleton(const fb::Skeleton* s, Skeleton* out) {
     return invalid("skeleton: source_fps is ", s->source_fps());
   out->fps = s->fps();
   out->source_fps = s->source_fps();
-  const std::pair<const char*, int> roles[] = {{"hips", s->hips()},           {"left_foot", s->left_foot()},
-                                               {"right_foot", s->right_foot()}, {"left_toe", s->left_toe()},
+  const std::pair<const char*, int> roles[] = {{"hips", s->hips()},
+                                               {"left_foot", s->left_foot()},
+                                               {"right_foot", s->right_foot()},
+                                               {"left_toe", s->left_toe()},
                                                {"right_toe", s->right_toe()}};
   for (const auto& [label, index] : roles)
     if (index < -1 || index >= static_cast<int>(joints))
@@ -200,13 +203,15 @@ Status check_normalisation(const flatbuffers::Vector<float>* mean, const flatbuf
   for (flatbuffers::uoffset_t i = 0; i < n; ++i) {
     const float s = stdev->Get(i);
     if (!(std::isfinite(s) && (s > 0.0f || (zero_allowed && s == 0.0f))))
-      return invalid(what, " std ", i, " is ", s, zero_allowed ? ", expected a finite number >= 0" : ", expected a positive finite number");
+      return invalid(what, " std ", i, " is ", s,
+                     zero_allowed ? ", expected a finite number >= 0" : ", expected a positive finite number");
   }
   return Status::success();
 }
 
 Status check_network(const fb::Network* net, NetworkInfo* info) {
-  if (net->role() < fb::Role_MIN || net->role() > fb::Role_MAX) return invalid("network with unknown role ", int(net->role()));
+  if (net->role() < fb::Role_MIN || net->role() > fb::Role_MAX)
+    return invalid("network with unknown role ", int(net->role()));
   const std::string name = role_label(net->role());
   info->role = static_cast<NetworkRole>(net->role());
   if (length(net->layers()) == 0) return invalid(name, ": has no layers");
@@ -257,8 +262,9 @@ Status check_network(const fb::Network* net, NetworkInfo* info) {
   if (!st) return st;
   st = check_normalisation(net->output_mean(), net->output_std(), info->outputs(), name + " output", true);
   if (!st) return st;
-  info->parameter_bytes += (length(net->input_mean()) + length(net->input_std()) + length(net->output_mean()) +
-                            length(net->output_std())) * 4;
+  info->parameter_bytes +=
+      (length(net->input_mean()) + length(net->input_std()) + length(net->output_mean()) + length(net->output_std())) *
+      4;
   return Status::success();
 }
 
@@ -274,7 +280,8 @@ Status check_network_sizes(const NetworkInfo& net, std::uint32_t x, std::uint32_
       if (!(st = expect("inputs", net.inputs(), x + z, "features + latent"))) return st;
       return expect("outputs", net.outputs(), y, "pose vector");
     case NetworkRole::Compressor:
-      if (net.inputs() < y) return invalid(name, ": has ", net.inputs(), " inputs, expected at least the pose vector's ", y);
+      if (net.inputs() < y)
+        return invalid(name, ": has ", net.inputs(), " inputs, expected at least the pose vector's ", y);
       return expect("outputs", net.outputs(), z, "latent");
     case NetworkRole::Stepper:
       if (!(st = expect("inputs", net.inputs(), x + z, "features + latent"))) return st;
@@ -321,7 +328,8 @@ Status check_database(Model::Impl& m) {
     for (flatbuffers::uoffset_t i = 0; i < db->clips()->size(); ++i) {
       const fb::Clip* c = db->clips()->Get(i);
       if (c->start() >= c->end() || c->end() > db->frames())
-        return invalid("database clip ", i, ": frames [", c->start(), ", ", c->end(), ") are not inside [0, ", db->frames(), ")");
+        return invalid("database clip ", i, ": frames [", c->start(), ", ", c->end(), ") are not inside [0, ",
+                       db->frames(), ")");
       info.clips.push_back(Clip{c->name() ? c->name()->str() : std::string(), c->start(), c->end()});
     }
   }
@@ -366,7 +374,8 @@ Status validate_model(Model::Impl& m) {
   m.producer = r->producer() ? r->producer()->str() : std::string();
   if (r->metadata()) {
     for (const fb::KeyValue* kv : *r->metadata())
-      m.metadata.emplace_back(kv->key() ? kv->key()->str() : std::string(), kv->value() ? kv->value()->str() : std::string());
+      m.metadata.emplace_back(kv->key() ? kv->key()->str() : std::string(),
+                              kv->value() ? kv->value()->str() : std::string());
   }
   Status st = check_skeleton(r->skeleton(), &m.skeleton);
   if (!st) return st;

@@ -15,8 +15,8 @@
 #include <sys/auxv.h>
 #endif
 
-#if defined(LMM_HAVE_SSE2) || defined(LMM_HAVE_SSE41) || defined(LMM_HAVE_AVX2) || \
-    defined(LMM_HAVE_AVX512) || defined(LMM_HAVE_NEON) || defined(LMM_HAVE_NEON64)  // xsimd's arch tags
+#if defined(LMM_HAVE_SSE2) || defined(LMM_HAVE_SSE41) || defined(LMM_HAVE_AVX2) || defined(LMM_HAVE_AVX512) || \
+    defined(LMM_HAVE_NEON) || defined(LMM_HAVE_NEON64)  // xsimd's arch tags
 #include <xsimd/xsimd.hpp>
 #endif
 
@@ -136,9 +136,9 @@ bool cpu_runs(KernelPath path) noexcept {
   return false;
 }
 
-constexpr KernelPath kAllPaths[] = {KernelPath::Scalar, KernelPath::SSE2,    KernelPath::SSE41,
-                                    KernelPath::AVX2,   KernelPath::AVXVNNI, KernelPath::AVX512,
-                                    KernelPath::AVX512VNNI, KernelPath::NEON, KernelPath::NEONDOT};
+constexpr KernelPath kAllPaths[] = {KernelPath::Scalar,     KernelPath::SSE2,    KernelPath::SSE41,
+                                    KernelPath::AVX2,       KernelPath::AVXVNNI, KernelPath::AVX512,
+                                    KernelPath::AVX512VNNI, KernelPath::NEON,    KernelPath::NEONDOT};
 
 }  // namespace
 
@@ -209,8 +209,8 @@ namespace {
 // A path's table: its float kernels F (Kernels<Arch>) and int8 kernels I (KernelsI8<Ops>).
 template <class F, class I>
 KernelSet make_set(KernelPath path) {
-  return KernelSet{path, F::block_panels, &F::dense_single, &F::dense_batch,
-                   I::block_panels, &I::dense_single, &I::dense_batch};
+  return KernelSet{
+      path, F::block_panels, &F::dense_single, &F::dense_batch, I::block_panels, &I::dense_single, &I::dense_batch};
 }
 
 }  // namespace
@@ -274,8 +274,7 @@ const KernelSet* kernel_set(KernelPath path) noexcept {
       return &set;
     }
 #endif
-    default:
-      return nullptr;
+    default: return nullptr;
   }
 }
 

@@ -12,19 +12,16 @@
 namespace lmm::detail {
 
 // out[0 .. outputs_padded) = act(W in + b). `nonzero` has room for layer.inputs indices.
-using DenseSingleFn = void (*)(const PackedDense& layer, const float* in, float* out,
-                               std::uint32_t* nonzero);
+using DenseSingleFn = void (*)(const PackedDense& layer, const float* in, float* out, std::uint32_t* nonzero);
 // rows x inputs (row stride in_stride floats) -> rows x outputs_padded (row stride out_stride).
-using DenseBatchFn = void (*)(const PackedDense& layer, const float* in, std::size_t in_stride,
-                              float* out, std::size_t out_stride, std::size_t rows);
+using DenseBatchFn = void (*)(const PackedDense& layer, const float* in, std::size_t in_stride, float* out,
+                              std::size_t out_stride, std::size_t rows);
 
 // int8: quantises the float input (`quantised` has room for rows x inputs_padded bytes), runs the
 // integer product, and writes float outputs; bit-identical on every path.
-using DenseI8SingleFn = void (*)(const PackedDenseI8& layer, const float* in, float* out,
-                                 std::uint8_t* quantised);
-using DenseI8BatchFn = void (*)(const PackedDenseI8& layer, const float* in, std::size_t in_stride,
-                                float* out, std::size_t out_stride, std::size_t rows,
-                                std::uint8_t* quantised);
+using DenseI8SingleFn = void (*)(const PackedDenseI8& layer, const float* in, float* out, std::uint8_t* quantised);
+using DenseI8BatchFn = void (*)(const PackedDenseI8& layer, const float* in, std::size_t in_stride, float* out,
+                                std::size_t out_stride, std::size_t rows, std::uint8_t* quantised);
 
 struct KernelSet {
   KernelPath path;
@@ -54,10 +51,9 @@ struct ScalarArch {};
 template <class Arch>
 struct Kernels {
   static const std::uint32_t block_panels;
-  static void dense_single(const PackedDense& layer, const float* in, float* out,
-                           std::uint32_t* nonzero);
-  static void dense_batch(const PackedDense& layer, const float* in, std::size_t in_stride,
-                          float* out, std::size_t out_stride, std::size_t rows);
+  static void dense_single(const PackedDense& layer, const float* in, float* out, std::uint32_t* nonzero);
+  static void dense_batch(const PackedDense& layer, const float* in, std::size_t in_stride, float* out,
+                          std::size_t out_stride, std::size_t rows);
 };
 
 }  // namespace lmm::detail
@@ -70,14 +66,14 @@ struct ScalarI8 {};
 template <>
 const std::uint32_t KernelsI8<ScalarI8>::block_panels;
 template <>
-void KernelsI8<ScalarI8>::dense_single(const PackedDenseI8& layer, const float* in, float* out, std::uint8_t* quantised);
+void KernelsI8<ScalarI8>::dense_single(const PackedDenseI8& layer, const float* in, float* out,
+                                       std::uint8_t* quantised);
 template <>
 void KernelsI8<ScalarI8>::dense_batch(const PackedDenseI8& layer, const float* in, std::size_t in_stride, float* out,
                                       std::size_t out_stride, std::size_t rows, std::uint8_t* quantised);
 template <>
-void Kernels<ScalarArch>::dense_single(const PackedDense& layer, const float* in, float* out,
-                                       std::uint32_t* nonzero);
+void Kernels<ScalarArch>::dense_single(const PackedDense& layer, const float* in, float* out, std::uint32_t* nonzero);
 template <>
-void Kernels<ScalarArch>::dense_batch(const PackedDense& layer, const float* in, std::size_t in_stride,
-                                      float* out, std::size_t out_stride, std::size_t rows);
+void Kernels<ScalarArch>::dense_batch(const PackedDense& layer, const float* in, std::size_t in_stride, float* out,
+                                      std::size_t out_stride, std::size_t rows);
 }  // namespace lmm::detail

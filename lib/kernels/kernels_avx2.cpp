@@ -12,8 +12,8 @@
 #ifndef LMM_PREFETCH_ROWS
 #define LMM_PREFETCH_ROWS 4
 #endif
-#include "kernels/kernels_impl.hpp"
 #include "kernels/kernels_i8_impl.hpp"
+#include "kernels/kernels_impl.hpp"
 
 namespace lmm::detail {
 namespace {

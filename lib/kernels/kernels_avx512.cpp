@@ -16,8 +16,8 @@
 #ifndef LMM_PREFETCH_ROWS
 #define LMM_PREFETCH_ROWS 4
 #endif
-#include "kernels/kernels_impl.hpp"
 #include "kernels/kernels_i8_impl.hpp"
+#include "kernels/kernels_impl.hpp"
 
 namespace lmm::detail {
 
@@ -39,7 +39,9 @@ struct OpsAvx512Bw {
     const V pairs = _mm512_maddubs_epi16(_mm512_abs_epi8(x), signed_w);
     return _mm512_add_epi32(acc, _mm512_madd_epi16(pairs, _mm512_set1_epi16(1)));
   }
-  static void store_q(V v, std::uint8_t* dst, bool) noexcept { _mm_storeu_si128(reinterpret_cast<__m128i*>(dst), _mm512_cvtepi32_epi8(v)); }
+  static void store_q(V v, std::uint8_t* dst, bool) noexcept {
+    _mm_storeu_si128(reinterpret_cast<__m128i*>(dst), _mm512_cvtepi32_epi8(v));
+  }
 };
 
 template struct Kernels<xsimd::avx512bw>;

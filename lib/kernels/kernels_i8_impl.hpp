@@ -157,14 +157,16 @@ inline void batch_columns_i8(const PackedDenseI8& layer, std::uint32_t b, std::u
   for (; r + ROWS <= rows; r += ROWS)
     batch_tile_i8<Ops, ROWS, REGS>(layer, b, column, q + r * q_stride, q_stride, out + r * out_stride, out_stride);
   if (r < rows)
-    batch_rows_i8<Ops, ROWS - 1, REGS>(rows - r, layer, b, column, q + r * q_stride, q_stride, out + r * out_stride, out_stride);
+    batch_rows_i8<Ops, ROWS - 1, REGS>(rows - r, layer, b, column, q + r * q_stride, q_stride, out + r * out_stride,
+                                       out_stride);
 }
 
 }  // namespace
 
 template <class Ops>
-const std::uint32_t KernelsI8<Ops>::block_panels =
-    LMM_I8_ACCUMULATORS / (kPanel / Ops::L) > 0 ? LMM_I8_ACCUMULATORS / (kPanel / Ops::L) : 1;
+const std::uint32_t KernelsI8<Ops>::block_panels = LMM_I8_ACCUMULATORS / (kPanel / Ops::L) > 0
+                                                       ? LMM_I8_ACCUMULATORS / (kPanel / Ops::L)
+                                                       : 1;
 
 template <class Ops>
 void KernelsI8<Ops>::dense_single(const PackedDenseI8& layer, const float* in, float* out, std::uint8_t* q) {

@@ -30,12 +30,9 @@ namespace {
 template <class B>
 inline B activate(const B& v, Activation activation) noexcept {
   switch (activation) {
-    case Activation::ReLU:
-      return xsimd::max(v, B(0.0f));
-    case Activation::ELU:
-      return xsimd::select(v > B(0.0f), v, xsimd::exp(v) - B(1.0f));
-    case Activation::None:
-      break;
+    case Activation::ReLU: return xsimd::max(v, B(0.0f));
+    case Activation::ELU: return xsimd::select(v > B(0.0f), v, xsimd::exp(v) - B(1.0f));
+    case Activation::None: break;
   }
   return v;
 }
@@ -105,8 +102,8 @@ inline void single_block(const float* block, const float* bias, const float* in,
 
 // The last block may be narrower: dispatch its register count at run time.
 template <class Arch, int K>
-inline void single_block_any(int regs, const float* block, const float* bias, const float* in,
-                             const std::uint32_t* idx, std::uint32_t count, float* out, Activation activation) noexcept {
+inline void single_block_any(int regs, const float* block, const float* bias, const float* in, const std::uint32_t* idx,
+                             std::uint32_t count, float* out, Activation activation) noexcept {
   if constexpr (K > 0) {
     if (regs == K) {
       single_block<Arch, K>(block, bias, in, idx, count, out, activation);
@@ -119,9 +116,8 @@ inline void single_block_any(int regs, const float* block, const float* bias, co
 // One register tile of the matrix-matrix product: ROWS inputs x REGS registers of outputs,
 // starting `column` floats into a block whose rows are `stride` floats.
 template <class Arch, int ROWS, int REGS>
-inline void batch_tile(const float* block, std::size_t stride, const float* bias, std::uint32_t inputs,
-                       const float* in, std::size_t in_stride, float* out, std::size_t out_stride,
-                       Activation activation) noexcept {
+inline void batch_tile(const float* block, std::size_t stride, const float* bias, std::uint32_t inputs, const float* in,
+                       std::size_t in_stride, float* out, std::size_t out_stride, Activation activation) noexcept {
   using B = xsimd::batch<float, Arch>;
   constexpr int W = static_cast<int>(B::size);
   B acc[ROWS][REGS];
@@ -150,7 +146,8 @@ inline void batch_rows_remainder(std::size_t left, const float* block, std::size
     if (left == ROWS) {
       batch_tile<Arch, ROWS, REGS>(block, stride, bias, inputs, in, in_stride, out, out_stride, activation);
     } else {
-      batch_rows_remainder<Arch, ROWS - 1, REGS>(left, block, stride, bias, inputs, in, in_stride, out, out_stride, activation);
+      batch_rows_remainder<Arch, ROWS - 1, REGS>(left, block, stride, bias, inputs, in, in_stride, out, out_stride,
+                                                 activation);
     }
   }
 }
@@ -177,14 +174,14 @@ inline void batch_columns(const PackedDense& layer, std::uint32_t b, std::uint32
 }  // namespace
 
 template <class Arch>
-const std::uint32_t Kernels<Arch>::block_panels =
-    LMM_SINGLE_ACCUMULATORS / (kPanel / xsimd::batch<float, Arch>::size) > 0
-        ? LMM_SINGLE_ACCUMULATORS / (kPanel / xsimd::batch<float, Arch>::size)
-        : 1;
+const std::uint32_t Kernels<Arch>::block_panels = LMM_SINGLE_ACCUMULATORS / (kPanel / xsimd::batch<float, Arch>::size) >
+                                                          0
+                                                      ? LMM_SINGLE_ACCUMULATORS /
+                                                            (kPanel / xsimd::batch<float, Arch>::size)
+                                                      : 1;
 
 template <class Arch>
-void Kernels<Arch>::dense_single(const PackedDense& layer, const float* in, float* out,
-                                 std::uint32_t* nonzero) {
+void Kernels<Arch>::dense_single(const PackedDense& layer, const float* in, float* out, std::uint32_t* nonzero) {
   using B = xsimd::batch<float, Arch>;
   constexpr int W = static_cast<int>(B::size);
   static_assert(kPanel % W == 0, "a panel must be a whole number of registers");
@@ -211,8 +208,8 @@ void Kernels<Arch>::dense_single(const PackedDense& layer, const float* in, floa
 }
 
 template <class Arch>
-void Kernels<Arch>::dense_batch(const PackedDense& layer, const float* in, std::size_t in_stride,
-                                float* out, std::size_t out_stride, std::size_t rows) {
+void Kernels<Arch>::dense_batch(const PackedDense& layer, const float* in, std::size_t in_stride, float* out,
+                                std::size_t out_stride, std::size_t rows) {
   using B = xsimd::batch<float, Arch>;
   constexpr int W = static_cast<int>(B::size);
   constexpr int REGS = LMM_BATCH_REGS;

@@ -11,12 +11,9 @@ namespace {
 
 inline float activate_scalar(float v, Activation activation) noexcept {
   switch (activation) {
-    case Activation::ReLU:
-      return v > 0.0f ? v : 0.0f;
-    case Activation::ELU:
-      return v > 0.0f ? v : std::exp(v) - 1.0f;
-    case Activation::None:
-      break;
+    case Activation::ReLU: return v > 0.0f ? v : 0.0f;
+    case Activation::ELU: return v > 0.0f ? v : std::exp(v) - 1.0f;
+    case Activation::None: break;
   }
   return v;
 }
@@ -44,8 +41,7 @@ template <>
 const std::uint32_t Kernels<ScalarArch>::block_panels = 1;
 
 template <>
-void Kernels<ScalarArch>::dense_single(const PackedDense& layer, const float* in, float* out,
-                                       std::uint32_t* nonzero) {
+void Kernels<ScalarArch>::dense_single(const PackedDense& layer, const float* in, float* out, std::uint32_t* nonzero) {
   if (!layer.skip_zero_inputs) {
     dense_row(layer, in, out, nullptr, layer.inputs);
     return;
@@ -59,9 +55,10 @@ void Kernels<ScalarArch>::dense_single(const PackedDense& layer, const float* in
 }
 
 template <>
-void Kernels<ScalarArch>::dense_batch(const PackedDense& layer, const float* in, std::size_t in_stride,
-                                      float* out, std::size_t out_stride, std::size_t rows) {
-  for (std::size_t r = 0; r < rows; ++r) dense_row(layer, in + r * in_stride, out + r * out_stride, nullptr, layer.inputs);
+void Kernels<ScalarArch>::dense_batch(const PackedDense& layer, const float* in, std::size_t in_stride, float* out,
+                                      std::size_t out_stride, std::size_t rows) {
+  for (std::size_t r = 0; r < rows; ++r)
+    dense_row(layer, in + r * in_stride, out + r * out_stride, nullptr, layer.inputs);
 }
 
 // int8 without SIMD: the same packed layout, the same arithmetic as the reference.
@@ -99,7 +96,8 @@ template <>
 const std::uint32_t KernelsI8<ScalarI8>::block_panels = 1;
 
 template <>
-void KernelsI8<ScalarI8>::dense_single(const PackedDenseI8& layer, const float* in, float* out, std::uint8_t* quantised) {
+void KernelsI8<ScalarI8>::dense_single(const PackedDenseI8& layer, const float* in, float* out,
+                                       std::uint8_t* quantised) {
   std::int8_t* q = reinterpret_cast<std::int8_t*>(quantised);
   quantise_row_scalar(layer, in, q);
   dense_i8_row(layer, q, out);

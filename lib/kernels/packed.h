@@ -20,9 +20,7 @@ namespace lmm::detail {
 
 constexpr std::uint32_t kPanel = 16;
 
-inline std::uint32_t pad_to_panel(std::uint32_t n) noexcept {
-  return (n + kPanel - 1) / kPanel * kPanel;
-}
+inline std::uint32_t pad_to_panel(std::uint32_t n) noexcept { return (n + kPanel - 1) / kPanel * kPanel; }
 
 struct PackedDense {
   std::uint32_t inputs = 0;

@@ -171,8 +171,7 @@ TEST(Decompress, QuantisedDatabaseRowsDecodeInPlace) {
   std::vector<float> x(27), zz(4), y(f32->pose_size()), y2(f32->pose_size());
   for (std::uint32_t f = 0; f < 6; ++f) {
     ASSERT_TRUE(database_features(*mq, f, x).ok());
-    for (std::uint32_t c = 0; c < 27; ++c)
-      EXPECT_FLOAT_EQ(x[c], 0.25f + 0.5f * float(qx.i8[f * 27 + c]));
+    for (std::uint32_t c = 0; c < 27; ++c) EXPECT_FLOAT_EQ(x[c], 0.25f + 0.5f * float(qx.i8[f * 27 + c]));
     ASSERT_TRUE(database_latent(*mq, f, zz).ok());
     ASSERT_TRUE(decompress(*f32, x, zz, ws, y).ok());
     ASSERT_TRUE(decompress_frame(*mq, f, ws, y2).ok());

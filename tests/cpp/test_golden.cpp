@@ -29,13 +29,17 @@ TEST(Golden, RuntimeReproducesPyTorchOnEveryPath) {
     Workspace ws(*m, rows);
     std::vector<float> x, z, y(rows * ys);
     for (std::size_t r = 0; r < rows; ++r) {
-      x.insert(x.end(), in.begin() + static_cast<std::ptrdiff_t>(r * (xs + zs)), in.begin() + static_cast<std::ptrdiff_t>(r * (xs + zs) + xs));
-      z.insert(z.end(), in.begin() + static_cast<std::ptrdiff_t>(r * (xs + zs) + xs), in.begin() + static_cast<std::ptrdiff_t>((r + 1) * (xs + zs)));
+      x.insert(x.end(), in.begin() + static_cast<std::ptrdiff_t>(r * (xs + zs)),
+               in.begin() + static_cast<std::ptrdiff_t>(r * (xs + zs) + xs));
+      z.insert(z.end(), in.begin() + static_cast<std::ptrdiff_t>(r * (xs + zs) + xs),
+               in.begin() + static_cast<std::ptrdiff_t>((r + 1) * (xs + zs)));
     }
     ASSERT_TRUE(decompress_batch(*m, rows, x, z, ws, y).ok());
     std::vector<float> single(ys);
     for (std::size_t r = 0; r < rows; ++r) {
-      ASSERT_TRUE(decompress(*m, Span<const float>(x.data() + r * xs, xs), Span<const float>(z.data() + r * zs, zs), ws, single).ok());
+      ASSERT_TRUE(
+          decompress(*m, Span<const float>(x.data() + r * xs, xs), Span<const float>(z.data() + r * zs, zs), ws, single)
+              .ok());
       for (std::size_t k = 0; k < ys; ++k) {
         // In normalised units: (y - torch_y) / std, where torch_y = torch_norm * std + mean.
         const float torch_y = mean[r * ys + k];

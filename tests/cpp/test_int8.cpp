@@ -59,8 +59,10 @@ std::vector<float> random_inputs(std::mt19937& rng, std::size_t n) {
 bool reference_and_single(const Model& m, const std::vector<float>& x, const std::vector<float>& z, std::size_t r,
                           Workspace& ws, std::vector<float>& ref, std::vector<float>& single) {
   const std::size_t xs = m.feature_size(), zs = m.latent_size();
-  std::vector<float> in(x.begin() + static_cast<std::ptrdiff_t>(r * xs), x.begin() + static_cast<std::ptrdiff_t>((r + 1) * xs));
-  in.insert(in.end(), z.begin() + static_cast<std::ptrdiff_t>(r * zs), z.begin() + static_cast<std::ptrdiff_t>((r + 1) * zs));
+  std::vector<float> in(x.begin() + static_cast<std::ptrdiff_t>(r * xs),
+                        x.begin() + static_cast<std::ptrdiff_t>((r + 1) * xs));
+  in.insert(in.end(), z.begin() + static_cast<std::ptrdiff_t>(r * zs),
+            z.begin() + static_cast<std::ptrdiff_t>((r + 1) * zs));
   return reference_evaluate(m, NetworkRole::Decompressor, in, ref).ok() &&
          decompress(m, Span<const float>(in.data(), xs), Span<const float>(in.data() + xs, zs), ws, single).ok();
 }
@@ -124,15 +126,19 @@ TEST(Int8, RuntimeMatchesTheTrainersEmulationBitForBit) {
       ASSERT_EQ(xs + zs, inputs);
       std::vector<float> x, z, y(rows * outputs);
       for (std::size_t r = 0; r < rows; ++r) {
-        x.insert(x.end(), in.begin() + static_cast<std::ptrdiff_t>(r * inputs), in.begin() + static_cast<std::ptrdiff_t>(r * inputs + xs));
-        z.insert(z.end(), in.begin() + static_cast<std::ptrdiff_t>(r * inputs + xs), in.begin() + static_cast<std::ptrdiff_t>((r + 1) * inputs));
+        x.insert(x.end(), in.begin() + static_cast<std::ptrdiff_t>(r * inputs),
+                 in.begin() + static_cast<std::ptrdiff_t>(r * inputs + xs));
+        z.insert(z.end(), in.begin() + static_cast<std::ptrdiff_t>(r * inputs + xs),
+                 in.begin() + static_cast<std::ptrdiff_t>((r + 1) * inputs));
       }
       Workspace ws(*m, rows);
       ASSERT_TRUE(decompress_batch(*m, rows, x, z, ws, y).ok());
       EXPECT_EQ(std::memcmp(y.data(), expected.data(), y.size() * sizeof(float)), 0) << "batch differs";
       std::vector<float> single(outputs);
       for (std::size_t r = 0; r < rows; ++r) {
-        ASSERT_TRUE(decompress(*m, Span<const float>(x.data() + r * xs, xs), Span<const float>(z.data() + r * zs, zs), ws, single).ok());
+        ASSERT_TRUE(decompress(*m, Span<const float>(x.data() + r * xs, xs), Span<const float>(z.data() + r * zs, zs),
+                               ws, single)
+                        .ok());
         EXPECT_EQ(std::memcmp(single.data(), expected.data() + r * outputs, outputs * sizeof(float)), 0) << "row " << r;
       }
     }

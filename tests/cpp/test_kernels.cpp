@@ -64,7 +64,8 @@ TEST(Kernels, EveryPathMatchesTheReferenceSinglePose) {
     const tools::ModelSpec spec = spec_for(shape, 17);
     for (KernelPath path : paths) {
       for (bool skip : {true, false}) {
-        SCOPED_TRACE(std::string(shape.name) + " on " + kernel_path_name(path) + (skip ? " (skipping zeros)" : " (dense)"));
+        SCOPED_TRACE(std::string(shape.name) + " on " + kernel_path_name(path) +
+                     (skip ? " (skipping zeros)" : " (dense)"));
         LoadOptions o;
         o.kernel_path = path;
         o.skip_zero_inputs = skip;

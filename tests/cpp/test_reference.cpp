@@ -53,7 +53,8 @@ TEST(Reference, MatchesNumpyOnTrainerWrittenModels) {
     ASSERT_EQ(expected.size(), c.rows * c.outputs);
     std::vector<float> out(c.outputs);
     for (std::size_t r = 0; r < c.rows; ++r) {
-      ASSERT_TRUE(reference_evaluate(*model, role_of(c.role), Span<const float>(in.data() + r * c.inputs, c.inputs), out).ok());
+      ASSERT_TRUE(
+          reference_evaluate(*model, role_of(c.role), Span<const float>(in.data() + r * c.inputs, c.inputs), out).ok());
       for (std::size_t o = 0; o < c.outputs; ++o) {
         const float e = expected[r * c.outputs + o];
         ASSERT_NEAR(out[o], e, 1e-5 * std::max(1.0f, std::fabs(e))) << "row " << r << " output " << o;
