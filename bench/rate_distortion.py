@@ -57,7 +57,8 @@ def timings(args, rows: list, work: Path) -> dict:
         json_path = work / r["name"] / "bench.json"
         cmd = [args.bench, "--model", r["model"] if not is_int8 else float_model, "--raw", args.raw,
                f"--benchmark_filter=^{prefix}/{path}/(single|batch/256)$", "--benchmark_min_time=0.5",
-               "--benchmark_repetitions=5", "--benchmark_report_aggregates_only=true", "--benchmark_enable_random_interleaving=true",
+               "--benchmark_repetitions=5", "--benchmark_report_aggregates_only=true",
+               "--benchmark_enable_random_interleaving=true",
                f"--benchmark_out={json_path}", "--benchmark_out_format=json"]
         if is_int8:
             cmd[cmd.index("--raw"):cmd.index("--raw")] = ["--int8", r["model"]]
@@ -71,6 +72,17 @@ def timings(args, rows: list, work: Path) -> dict:
             t["single" if name.endswith("single") else "batch256"] = b["real_time"] / (b.get("batch", 1) or 1)
         result[r["name"]] = t
     return result
+
+
+def row(*cells) -> str:
+    """One Markdown table row."""
+    return "| " + " | ".join(str(c) for c in cells) + " |"
+
+
+def size_and_error(r: dict) -> tuple:
+    """The columns every table shares: bytes per frame, compression ratio, mean and p99 error."""
+    return (f"{r['compressed_bytes'] / r['frames']:.1f}", f"{r['compression_ratio']:.2f}x",
+            f"{r['mean_joint_error_cm']:.3f}", f"{r['p99_joint_error_cm']:.3f}")
 
 
 def main() -> int:
@@ -123,23 +135,24 @@ def main() -> int:
              f"Generated {time.strftime('%Y-%m-%d %H:%M:%S')} by `bench/rate_distortion.py`; errors by `lmm compare` "
              f"(C++ runtime) over all {rows[0]['frames']:,} frames; times: `lmm_bench` medians, AVX-512 (float) and "
              "AVX-512 VNNI (int8) paths, one core.\n",
-             "| weights | database x, z | model bytes | bytes per frame | compression ratio | mean error (cm) | p99 error (cm) | single pose (ns) | batch 256 (ns per pose) |",
+             row("weights", "database x, z", "model bytes", "bytes per frame", "compression ratio",
+                 "mean error (cm)", "p99 error (cm)", "single pose (ns)", "batch 256 (ns per pose)"),
              "|---|---|---:|---:|---:|---:|---:|---:|---:|"]
     for r in rows:
         t = times.get(r["name"], {})
-        lines.append(f"| {r['weights']} | {labels[r['db']]} | {r['model_bytes']:,} | {r['compressed_bytes'] / r['frames']:.1f} | "
-                     f"{r['compression_ratio']:.2f}x | {r['mean_joint_error_cm']:.3f} | {r['p99_joint_error_cm']:.3f} | "
-                     f"{t.get('single', float('nan')):,.0f} | {t.get('batch256', float('nan')):,.0f} |")
+        lines.append(row(r["weights"], labels[r["db"]], f"{r['model_bytes']:,}", *size_and_error(r),
+                         f"{t.get('single', float('nan')):,.0f}", f"{t.get('batch256', float('nan')):,.0f}"))
     if latent_rows:
         lines += ["", "## Latent size and bits per latent value (int8 weights, int8 x)\n",
-                  "| latent | weights | z storage | bytes per frame | compression ratio | mean error (cm) | p99 error (cm) |",
+                  row("latent", "weights", "z storage", "bytes per frame", "compression ratio", "mean error (cm)",
+                      "p99 error (cm)"),
                   "|---:|---|---|---:|---:|---:|---:|"]
         for r in latent_rows:
-            lines.append(f"| {r['latent']} | {r['weights']} | {labels[r['z']]} | {r['compressed_bytes'] / r['frames']:.1f} | "
-                         f"{r['compression_ratio']:.2f}x | {r['mean_joint_error_cm']:.3f} | {r['p99_joint_error_cm']:.3f} |")
+            lines.append(row(r["latent"], r["weights"], labels[r["z"]], *size_and_error(r)))
     text = "\n".join(lines) + "\n"
     (out / "rate_distortion.md").write_text(text)
-    (out / "rate_distortion.json").write_text(json.dumps({"rows": rows, "latent": latent_rows, "times": times}, indent=1))
+    (out / "rate_distortion.json").write_text(
+        json.dumps({"rows": rows, "latent": latent_rows, "times": times}, indent=1) + "\n")
     print(text)
     return 0
 
