@@ -54,3 +54,18 @@ if(NOT CMAKE_CROSSCOMPILING)
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.cmake)
   set_tests_properties(install_and_consume PROPERTIES FIXTURES_REQUIRED golden)
 endif()
+
+# Every public header compiles on its own (and twice: its include guard works), with the
+# project's warnings: one generated translation unit per header, built with the tests.
+file(GLOB LMM_PUBLIC_HEADERS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/include/lmm/*.h)
+set(LMM_HEADER_CHECKS)
+foreach(header ${LMM_PUBLIC_HEADERS})
+  get_filename_component(name ${header} NAME_WE)
+  set(source ${CMAKE_CURRENT_BINARY_DIR}/header_check/${name}.cpp)
+  file(CONFIGURE OUTPUT ${source} CONTENT "#include \"lmm/${name}.h\"\n#include \"lmm/${name}.h\"\n")
+  list(APPEND LMM_HEADER_CHECKS ${source})
+endforeach()
+add_library(lmm_header_check OBJECT ${LMM_HEADER_CHECKS})
+target_include_directories(lmm_header_check PRIVATE ${PROJECT_SOURCE_DIR}/include)
+target_compile_features(lmm_header_check PRIVATE cxx_std_17)
+lmm_warnings(lmm_header_check)
