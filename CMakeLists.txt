@@ -20,6 +20,7 @@ set(LMM_SANITIZE "" CACHE STRING "Sanitizers to build with, e.g. address,undefin
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(LmmDependencies)
+include(LmmLayouts)
 
 if(LMM_SANITIZE)
   add_compile_options(-fsanitize=${LMM_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)

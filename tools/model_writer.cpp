@@ -4,6 +4,7 @@
 #include <string>
 
 #include "lmm_generated.h"
+#include "lmm_layouts.h"
 
 namespace lmm::tools {
 namespace {
@@ -101,37 +102,29 @@ Status write_model_file(const std::string& path, const ModelSpec& spec) {
   return Status::success();
 }
 
-std::vector<SegmentSpec> feature_segments(std::uint32_t* size) {
-  const std::pair<const char*, std::uint32_t> parts[] = {
-      {"left_foot_position", 3}, {"right_foot_position", 3}, {"left_foot_velocity", 3},  {"right_foot_velocity", 3},
-      {"hip_velocity", 3},       {"trajectory_position", 6}, {"trajectory_direction", 6}};
+namespace {
+
+// Lays the rules out in order: offsets follow from the sizes, per-joint rules count joints 1..J-1.
+template <std::size_t N>
+std::vector<SegmentSpec> lay_out(const layouts::SegmentRule (&rules)[N], std::uint32_t stored_joints,
+                                 std::uint32_t* size) {
   std::vector<SegmentSpec> out;
   std::uint32_t offset = 0;
-  for (const auto& [name, n] : parts) {
-    out.push_back(SegmentSpec{name, offset, n});
+  for (const layouts::SegmentRule& r : rules) {
+    const std::uint32_t n = r.size + r.per_joint * stored_joints;
+    out.push_back(SegmentSpec{r.name, offset, n});
     offset += n;
   }
   *size = offset;
   return out;
 }
 
+}  // namespace
+
+std::vector<SegmentSpec> feature_segments(std::uint32_t* size) { return lay_out(layouts::kFeature, 0, size); }
+
 std::vector<SegmentSpec> pose_segments(std::uint32_t joints, std::uint32_t* size) {
-  const std::uint32_t s = joints - 1;
-  const std::pair<const char*, std::uint32_t> parts[] = {{"local_position", 3 * s},
-                                                         {"local_rotation_xform_xy", 6 * s},
-                                                         {"local_velocity", 3 * s},
-                                                         {"local_angular_velocity", 3 * s},
-                                                         {"root_velocity", 3},
-                                                         {"root_angular_velocity", 3},
-                                                         {"contacts", 2}};
-  std::vector<SegmentSpec> out;
-  std::uint32_t offset = 0;
-  for (const auto& [name, n] : parts) {
-    out.push_back(SegmentSpec{name, offset, n});
-    offset += n;
-  }
-  *size = offset;
-  return out;
+  return lay_out(layouts::kPose, joints - 1, size);
 }
 
 }  // namespace lmm::tools

@@ -74,7 +74,7 @@ std::vector<std::uint8_t> serialize(const ModelSpec& spec);
 // Writes to PATH.tmp and renames, so a failure never leaves a partial file.
 Status write_model_file(const std::string& path, const ModelSpec& spec);
 
-// The standard layouts (train/lmm_train/layouts.py).
+// The standard layouts, from schemas/layouts.json (lmm_layouts.h, generated); joints counts the simulation bone.
 std::vector<SegmentSpec> feature_segments(std::uint32_t* size);
 std::vector<SegmentSpec> pose_segments(std::uint32_t joints, std::uint32_t* size);
 

@@ -33,7 +33,6 @@ struct TensorView {
 struct PoseLayout {
   int local_position = -1;
   int local_rotation_xform_xy = -1;
-  int local_rotation_quat = -1;
   int local_velocity = -1;
   int local_angular_velocity = -1;
   int root_velocity = -1;

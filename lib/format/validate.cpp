@@ -4,8 +4,10 @@
 #include <cstdint>
 #include <sstream>
 #include <string>
+#include <string_view>
 
 #include "format/model_impl.h"
+#include "lmm_layouts.h"
 
 namespace lmm::detail {
 namespace {
@@ -340,11 +342,24 @@ Status check_database(Model::Impl& m) {
   return check_database_tensor(db->y(), "database y", db->frames(), m.y_layout.size, &info.y, &m.db_y);
 }
 
+const layouts::SegmentRule* pose_rule(std::string_view name) noexcept {
+  for (const layouts::SegmentRule& r : layouts::kPose)
+    if (name == r.name) return &r;
+  return nullptr;
+}
+
+// Finds the segments decode_pose reads by their names in schemas/layouts.json, with the sizes the
+// table gives for this skeleton; a model may leave out all but the positions and rotations.
 void resolve_pose_layout(Model::Impl& m) {
   detail::PoseLayout& p = m.pose_layout;
-  const std::uint32_t joints = static_cast<std::uint32_t>(m.skeleton.joint_count());
-  const std::uint32_t stored = joints - 1;
-  auto find = [&](const char* name, std::uint32_t size, int* offset) {
+  const std::uint32_t stored = static_cast<std::uint32_t>(m.skeleton.joint_count()) - 1;
+  auto find = [&](const char* name, int* offset) {
+    const layouts::SegmentRule* rule = pose_rule(name);
+    if (!rule) {  // the table renamed a segment the decoder reads
+      p.problem = std::string("the pose layout table has no segment '") + name + "'";
+      return;
+    }
+    const std::uint32_t size = rule->size + rule->per_joint * stored;
     const Segment* s = m.y_layout.find(name);
     if (!s) return;
     if (s->size != size) {
@@ -354,17 +369,16 @@ void resolve_pose_layout(Model::Impl& m) {
     }
     *offset = static_cast<int>(s->offset);
   };
-  find("local_position", 3 * stored, &p.local_position);
-  find("local_rotation_xform_xy", 6 * stored, &p.local_rotation_xform_xy);
-  find("local_rotation_quat", 4 * stored, &p.local_rotation_quat);
-  find("local_velocity", 3 * stored, &p.local_velocity);
-  find("local_angular_velocity", 3 * stored, &p.local_angular_velocity);
-  find("root_velocity", 3, &p.root_velocity);
-  find("root_angular_velocity", 3, &p.root_angular_velocity);
-  find("contacts", 2, &p.contacts);
+  find("local_position", &p.local_position);
+  find("local_rotation_xform_xy", &p.local_rotation_xform_xy);
+  find("local_velocity", &p.local_velocity);
+  find("local_angular_velocity", &p.local_angular_velocity);
+  find("root_velocity", &p.root_velocity);
+  find("root_angular_velocity", &p.root_angular_velocity);
+  find("contacts", &p.contacts);
   if (p.problem.empty() && p.local_position < 0) p.problem = "y layout has no 'local_position' segment";
-  if (p.problem.empty() && p.local_rotation_xform_xy < 0 && p.local_rotation_quat < 0)
-    p.problem = "y layout has no 'local_rotation_xform_xy' or 'local_rotation_quat' segment";
+  if (p.problem.empty() && p.local_rotation_xform_xy < 0)
+    p.problem = "y layout has no 'local_rotation_xform_xy' segment";
 }
 
 }  // namespace

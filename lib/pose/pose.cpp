@@ -118,12 +118,7 @@ Status decode_local_pose(const Model& model, Span<const float> y, Pose& pose) {
   for (std::size_t j = 1; j < joints; ++j) {
     const std::size_t s = j - 1;
     pose.local_positions[j] = load3(v + L.local_position + 3 * s);
-    if (L.local_rotation_xform_xy >= 0) {
-      pose.local_rotations[j] = quat_from_xform_xy(v + L.local_rotation_xform_xy + 6 * s);
-    } else {
-      const float* q = v + L.local_rotation_quat + 4 * s;
-      pose.local_rotations[j] = normalised(Quat{q[0], q[1], q[2], q[3]});
-    }
+    pose.local_rotations[j] = quat_from_xform_xy(v + L.local_rotation_xform_xy + 6 * s);
     pose.local_velocities[j] = L.local_velocity >= 0 ? load3(v + L.local_velocity + 3 * s) : Vec3{};
     pose.local_angular_velocities[j] =
         L.local_angular_velocity >= 0 ? load3(v + L.local_angular_velocity + 3 * s) : Vec3{};

@@ -35,8 +35,11 @@ TEST(Format, ValidModelLoadsAndDescribesItself) {
   ASSERT_TRUE(m.ok()) << m.status().message();
   EXPECT_EQ(m->format_version(), 1u);
   EXPECT_EQ(m->skeleton().joint_count(), 5u);
-  EXPECT_EQ(m->feature_size(), 27u);
-  EXPECT_EQ(m->pose_size(), 15u * 4 + 8);
+  std::uint32_t feature_size = 0, pose_size = 0;  // from schemas/layouts.json
+  tools::feature_segments(&feature_size);
+  tools::pose_segments(5, &pose_size);
+  EXPECT_EQ(m->feature_size(), feature_size);
+  EXPECT_EQ(m->pose_size(), pose_size);
   EXPECT_EQ(m->latent_size(), 4u);
   ASSERT_EQ(m->networks().size(), 1u);
   const NetworkInfo* d = m->network(NetworkRole::Decompressor);
