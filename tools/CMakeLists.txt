@@ -6,8 +6,14 @@ target_include_directories(lmm_writer SYSTEM PRIVATE ${LMM_GENERATED_DIR})
 target_link_libraries(lmm_writer PUBLIC lmm::lmm PRIVATE lmm_flatbuffers)
 lmm_warnings(lmm_writer)
 
+# The figures the tool and the benchmarks report (bytes, compression ratio, percentiles).
+add_library(lmm_measure STATIC measure.cpp)
+target_include_directories(lmm_measure PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(lmm_measure PUBLIC lmm::lmm)
+lmm_warnings(lmm_measure)
+
 add_executable(lmm_tool lmm_main.cpp info.cpp compare.cpp eval.cpp decompress_bvh.cpp import_holden.cpp)
 set_target_properties(lmm_tool PROPERTIES OUTPUT_NAME lmm)
-target_link_libraries(lmm_tool PRIVATE lmm::lmm lmm_writer)
+target_link_libraries(lmm_tool PRIVATE lmm::lmm lmm_writer lmm_measure)
 lmm_warnings(lmm_tool)
 install(TARGETS lmm_tool RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
