@@ -1,27 +1,32 @@
-// lmm decompress MODEL --clip N --out FILE.bvh: a clip's reconstructed motion as BVH, with the
-// simulation bone as the root moving by the integrated root velocity (as the trainer's
-// bvhexport.py does), in centimetres.
+// lmm decompress MODEL --clip N --out FILE.bvh: a clip's reconstructed motion (or, with --raw,
+// the original poses) as BVH, with the simulation bone as the root moving by the integrated root
+// velocity, in centimetres. The project's one BVH writer: the trainer reads BVH, this writes it.
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "commands.h"
 #include "lmm/lmm.h"
+#include "measure.h"
 
 namespace lmm::tools {
 namespace {
 
-constexpr double kDegrees = 57.29577951308232;
+constexpr double kCentimetres = 100.0;  // BVH viewers expect centimetres
 
 // Euler angles (degrees) for BVH channel order Z Y X: R = Rz(a) Ry(b) Rx(c).
 void euler_zyx(const Quat& q, double* a, double* b, double* c) {
   const double w = q.w, x = q.x, y = q.y, z = q.z;
   const double m00 = 1 - 2 * (y * y + z * z), m10 = 2 * (x * y + w * z), m20 = 2 * (x * z - w * y);
   const double m21 = 2 * (y * z + w * x), m22 = 1 - 2 * (x * x + y * y);
-  *b = std::asin(std::max(-1.0, std::min(1.0, -m20))) * kDegrees;
-  *a = std::atan2(m10, m00) * kDegrees;
-  *c = std::atan2(m21, m22) * kDegrees;
+  *b = std::asin(std::max(-1.0, std::min(1.0, -m20))) * kDegreesPerRadian;
+  *a = std::atan2(m10, m00) * kDegreesPerRadian;
+  *c = std::atan2(m21, m22) * kDegreesPerRadian;
 }
 
 Quat from_rotation_vector(const Vec3& v) {
@@ -39,8 +44,8 @@ Quat normalised(const Quat& q) {
 void write_joint(std::FILE* f, const Skeleton& s, std::size_t j, int depth) {
   const std::string ind(static_cast<std::size_t>(depth), '\t');
   std::fprintf(f, "%s%s %s\n%s{\n", ind.c_str(), depth == 0 ? "ROOT" : "JOINT", s.names[j].c_str(), ind.c_str());
-  std::fprintf(f, "%s\tOFFSET %.6f %.6f %.6f\n", ind.c_str(), s.offsets[3 * j] * 100.0, s.offsets[3 * j + 1] * 100.0,
-               s.offsets[3 * j + 2] * 100.0);
+  std::fprintf(f, "%s\tOFFSET %.6f %.6f %.6f\n", ind.c_str(), s.offsets[3 * j] * kCentimetres,
+               s.offsets[3 * j + 1] * kCentimetres, s.offsets[3 * j + 2] * kCentimetres);
   if (j <= 1) {
     std::fprintf(f, "%s\tCHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation\n", ind.c_str());
   } else {
@@ -65,96 +70,173 @@ void depth_first(const Skeleton& s, std::size_t j, std::vector<std::size_t>* ord
     if (s.parents[c] == static_cast<int>(j)) depth_first(s, c, order);
 }
 
+constexpr const char* kUsage =
+    "usage: lmm decompress MODEL --clip N --out FILE.bvh [--raw RAW] [--start A] [--end B]\n";
+
+struct Options {
+  std::string model, raw, out;
+  long clip = -1, start = 0, end = -1;  // end -1: the clip's end
+};
+
+bool parse_frame(const std::string& s, long* out) {
+  char* end = nullptr;
+  *out = std::strtol(s.c_str(), &end, 10);
+  return !s.empty() && *end == '\0' && *out >= 0;
+}
+
+// 0 when the arguments make Options, else the exit code (2: bad usage).
+int parse(const std::vector<std::string>& args, Options* o) {
+  for (std::size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    const bool has_value = i + 1 < args.size();
+    long* number = a == "--clip" ? &o->clip : a == "--start" ? &o->start : a == "--end" ? &o->end : nullptr;
+    if (number && has_value) {
+      if (!parse_frame(args[++i], number)) {
+        std::fprintf(stderr, "lmm decompress: %s needs a non-negative integer, got '%s'\n", a.c_str(), args[i].c_str());
+        return 2;
+      }
+    } else if ((a == "--out" || a == "--raw") && has_value) {
+      (a == "--out" ? o->out : o->raw) = args[++i];
+    } else if (o->model.empty() && a.rfind("--", 0) != 0) {
+      o->model = a;
+    } else {
+      std::fprintf(stderr, "lmm decompress: unexpected argument '%s'\n", a.c_str());
+      return 2;
+    }
+  }
+  if (o->model.empty() || o->out.empty() || o->clip < 0) {
+    std::fprintf(stderr, "%s", kUsage);
+    return 2;
+  }
+  return 0;
+}
+
+// The poses to write: the model's reconstruction, or RAW's stored pose vectors.
+class PoseSource {
+ public:
+  PoseSource(const Model& model, const Model* raw) : model_(model), raw_(raw), ws_(model), y_(model.pose_size()) {}
+  Status pose(std::uint32_t frame, Pose& pose) {
+    Status st = raw_ ? lookup_raw_frame(*raw_, frame, y_) : decompress_frame(model_, frame, ws_, y_);
+    return st ? decode_pose(model_, y_, pose) : st;
+  }
+
+ private:
+  const Model& model_;
+  const Model* raw_;
+  Workspace ws_;
+  std::vector<float> y_;
+};
+
+void write_frame(std::FILE* f, const Pose& pose, const std::vector<std::size_t>& order) {
+  for (std::size_t j : order) {
+    double a, b, c;
+    euler_zyx(pose.local_rotations[j], &a, &b, &c);
+    if (j <= 1) {
+      const Vec3& p = pose.local_positions[j];
+      std::fprintf(f, "%.6f %.6f %.6f ", p.x * kCentimetres, p.y * kCentimetres, p.z * kCentimetres);
+    }
+    std::fprintf(f, "%.6f %.6f %.6f ", a, b, c);
+  }
+  std::fprintf(f, "\n");
+}
+
+// Frames [first, last) of the database as BVH into `f`; the root starts at the origin and moves
+// by each frame's velocities (stored in the root's frame).
+Status write_bvh(std::FILE* f, const Model& model, PoseSource& source, std::uint32_t first, std::uint32_t last) {
+  const Skeleton& s = model.skeleton();
+  std::fprintf(f, "HIERARCHY\n");
+  write_joint(f, s, 0, 0);
+  std::vector<std::size_t> order;
+  depth_first(s, 0, &order);
+  std::fprintf(f, "MOTION\nFrames: %u\nFrame Time: %.8f\n", last - first, 1.0 / s.fps);
+  Pose pose(s);
+  Vec3 root_pos;
+  Quat root_rot;
+  const float dt = 1.0f / s.fps;
+  for (std::uint32_t k = first; k < last; ++k) {
+    if (Status st = source.pose(k, pose); !st) return st;
+    pose.local_positions[0] = root_pos;
+    pose.local_rotations[0] = root_rot;
+    write_frame(f, pose, order);
+    const Vec3 v = quat_rotate(root_rot, pose.root_velocity);
+    const Vec3 w = quat_rotate(root_rot, pose.root_angular_velocity);
+    root_pos = Vec3{root_pos.x + v.x * dt, root_pos.y + v.y * dt, root_pos.z + v.z * dt};
+    root_rot = normalised(quat_mul(from_rotation_vector(Vec3{w.x * dt, w.y * dt, w.z * dt}), root_rot));
+  }
+  return Status::success();
+}
+
+// Writes PATH.tmp and renames it over PATH, so that a failure never leaves a partial file.
+Status write_file(const std::string& path, const Model& model, PoseSource& source, std::uint32_t first,
+                  std::uint32_t last) {
+  const std::string tmp = path + ".tmp";
+  std::FILE* f = std::fopen(tmp.c_str(), "w");
+  if (!f) return Status(ErrorCode::IoError, "cannot write " + tmp);
+  Status st = write_bvh(f, model, source, first, last);
+  if (std::fclose(f) != 0 && st) st = Status(ErrorCode::IoError, "write error on " + tmp);
+  if (st && std::rename(tmp.c_str(), path.c_str()) != 0) st = Status(ErrorCode::IoError, "cannot rename " + tmp);
+  if (!st) std::remove(tmp.c_str());
+  return st;
+}
+
 }  // namespace
 
 int command_decompress(const std::vector<std::string>& args) {
   if (wants_help(args)) {
     std::printf(
-        "usage: lmm decompress MODEL --clip N --out FILE.bvh\n\n"
+        "%s\n"
         "Decompresses clip N of MODEL's database and writes it as BVH (centimetres, Z Y X rotation\n"
-        "channels), the simulation bone as the root, moving by the integrated root velocity.\n");
+        "channels), the simulation bone as the root, moving by the integrated root velocity.\n\n"
+        "  --raw RAW   write RAW's stored poses of the same frames instead (the original motion)\n"
+        "  --start A   first frame, counted from the clip's start (default 0)\n"
+        "  --end B     one past the last frame, counted from the clip's start (default: the clip's end)\n",
+        kUsage);
     return 0;
   }
-  std::string path, out;
-  long clip = -1;
-  for (std::size_t i = 0; i < args.size(); ++i) {
-    if (args[i] == "--clip" && i + 1 < args.size()) {
-      char* end = nullptr;
-      clip = std::strtol(args[++i].c_str(), &end, 10);
-      if (*end != '\0') clip = -2;
-    } else if (args[i] == "--out" && i + 1 < args.size()) {
-      out = args[++i];
-    } else if (path.empty() && args[i].rfind("--", 0) != 0) {
-      path = args[i];
-    } else {
-      std::fprintf(stderr, "lmm decompress: unexpected argument '%s'\n", args[i].c_str());
-      return 2;
-    }
-  }
-  if (path.empty() || out.empty() || clip < 0) {
-    std::fprintf(stderr, "usage: lmm decompress MODEL --clip N --out FILE.bvh\n");
-    return 2;
-  }
-  auto model = Model::load_file(path);
+  Options o;
+  if (const int code = parse(args, &o)) return code;
+  auto model = Model::load_file(o.model);
   if (!model) {
     std::fprintf(stderr, "lmm decompress: %s\n", model.status().message().c_str());
     return 1;
   }
-  const DatabaseInfo& db = model->database();
-  if (static_cast<std::size_t>(clip) >= db.clips.size()) {
-    std::fprintf(stderr, "lmm decompress: %s has %zu clips; --clip %ld is not one of them\n", path.c_str(),
-                 db.clips.size(), clip);
-    return 1;
-  }
-  const Clip& c = db.clips[static_cast<std::size_t>(clip)];
-  const Skeleton& s = model->skeleton();
-  Workspace ws(*model);
-  std::vector<float> y(model->pose_size());
-  Pose pose(s);
-  std::FILE* f = std::fopen(out.c_str(), "w");
-  if (!f) {
-    std::fprintf(stderr, "lmm decompress: cannot write %s\n", out.c_str());
-    return 1;
-  }
-  std::fprintf(f, "HIERARCHY\n");
-  write_joint(f, s, 0, 0);
-  std::vector<std::size_t> order;
-  depth_first(s, 0, &order);
-  std::fprintf(f, "MOTION\nFrames: %u\nFrame Time: %.8f\n", c.end - c.start, 1.0 / s.fps);
-  Vec3 root_pos;
-  Quat root_rot;
-  for (std::uint32_t k = c.start; k < c.end; ++k) {
-    Status st = decompress_frame(*model, k, ws, y);
-    if (st) st = decode_pose(*model, y, pose);
-    if (!st) {
-      std::fclose(f);
-      std::remove(out.c_str());
-      std::fprintf(stderr, "lmm decompress: %s\n", st.message().c_str());
+  std::optional<Model> raw;
+  if (!o.raw.empty()) {
+    auto loaded = Model::load_file(o.raw);
+    if (!loaded) {
+      std::fprintf(stderr, "lmm decompress: %s\n", loaded.status().message().c_str());
       return 1;
     }
-    pose.local_positions[0] = root_pos;
-    pose.local_rotations[0] = root_rot;
-    for (std::size_t j : order) {
-      double a, b, cc;
-      euler_zyx(pose.local_rotations[j], &a, &b, &cc);
-      if (j <= 1) {
-        const Vec3& p = pose.local_positions[j];
-        std::fprintf(f, "%.6f %.6f %.6f ", p.x * 100.0, p.y * 100.0, p.z * 100.0);
-      }
-      std::fprintf(f, "%.6f %.6f %.6f ", a, b, cc);
+    if (!loaded->database().y.present || loaded->skeleton().names != model->skeleton().names ||
+        loaded->database().frames != model->database().frames) {
+      std::fprintf(stderr, "lmm decompress: %s has no pose vectors y of %s's skeleton and frames\n", o.raw.c_str(),
+                   o.model.c_str());
+      return 1;
     }
-    std::fprintf(f, "\n");
-    // Advance the root by this frame's velocities (stored in the root's frame).
-    const Vec3 v = quat_rotate(root_rot, pose.root_velocity);
-    const Vec3 w = quat_rotate(root_rot, pose.root_angular_velocity);
-    root_pos = Vec3{root_pos.x + v.x / s.fps, root_pos.y + v.y / s.fps, root_pos.z + v.z / s.fps};
-    root_rot = normalised(quat_mul(from_rotation_vector(Vec3{w.x / s.fps, w.y / s.fps, w.z / s.fps}), root_rot));
+    raw = std::move(loaded).value();
   }
-  if (std::fclose(f) != 0) {
-    std::fprintf(stderr, "lmm decompress: write error on %s\n", out.c_str());
+  const DatabaseInfo& db = model->database();
+  if (static_cast<std::size_t>(o.clip) >= db.clips.size()) {
+    std::fprintf(stderr, "lmm decompress: %s has %zu clips; --clip %ld is not one of them\n", o.model.c_str(),
+                 db.clips.size(), o.clip);
     return 1;
   }
-  std::printf("wrote %s: clip %ld '%s', %u frames\n", out.c_str(), clip, c.name.c_str(), c.end - c.start);
+  const Clip& c = db.clips[static_cast<std::size_t>(o.clip)];
+  const long length = long(c.end) - long(c.start);
+  const long end = o.end < 0 ? length : std::min(o.end, length);
+  if (o.start >= end) {
+    std::fprintf(stderr, "lmm decompress: frames [%ld, %ld) are not inside clip %ld (%ld frames)\n", o.start, o.end,
+                 o.clip, length);
+    return 1;
+  }
+  const std::uint32_t first = c.start + std::uint32_t(o.start), last = c.start + std::uint32_t(end);
+  PoseSource source(*model, raw ? &*raw : nullptr);
+  if (const Status st = write_file(o.out, *model, source, first, last); !st) {
+    std::fprintf(stderr, "lmm decompress: %s\n", st.message().c_str());
+    return 1;
+  }
+  std::printf("wrote %s: clip %ld '%s' frames [%ld, %ld)%s\n", o.out.c_str(), o.clip, c.name.c_str(), o.start, end,
+              raw ? " (raw poses)" : "");
   return 0;
 }
 
