@@ -7,7 +7,9 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
+#include <iterator>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "commands.h"
@@ -18,12 +20,19 @@ namespace lmm::tools {
 namespace {
 
 // The skeleton of the reference implementation's LaFAN1 database: the simulation bone and the
-// 22 LaFAN1 joints, in BVH order (the order its pose vector uses).
+// 22 LaFAN1 joints, in BVH order (the order its pose vector uses), 60 Hz from 30 Hz takes.
 const char* const kLafanNames[] = {
     "Simulation", "Hips",        "LeftUpLeg", "LeftLeg",       "LeftFoot", "LeftToe",      "RightUpLeg", "RightLeg",
     "RightFoot",  "RightToe",    "Spine",     "Spine1",        "Spine2",   "Neck",         "Head",       "LeftShoulder",
     "LeftArm",    "LeftForeArm", "LeftHand",  "RightShoulder", "RightArm", "RightForeArm", "RightHand"};
 const std::int16_t kLafanParents[] = {-1, 0, 1, 2, 3, 4, 1, 6, 7, 8, 1, 10, 11, 12, 13, 12, 15, 16, 17, 12, 19, 20, 21};
+constexpr std::size_t kLafanJoints = std::size(kLafanNames);
+static_assert(std::size(kLafanParents) == kLafanJoints);
+constexpr float kLafanFps = 60.0f, kLafanSourceFps = 30.0f;
+constexpr std::uint32_t kHoldenLatent = 32;  // the reference compressor's latent size
+constexpr std::uint32_t kMaxLayers = 64;     // more means the header is not a layer count
+constexpr NetworkRole kRoles[] = {NetworkRole::Decompressor, NetworkRole::Stepper, NetworkRole::Projector};
+constexpr const char* kUsage = "usage: lmm import-holden FILE.bin OUT.lmm [--role decompressor|stepper|projector]\n";
 
 class Reader {
  public:
@@ -53,22 +62,16 @@ class Reader {
   std::size_t pos_ = 0;
 };
 
-}  // namespace
+struct Options {
+  std::string in, out, role;
+};
 
-int command_import_holden(const std::vector<std::string>& args) {
-  if (wants_help(args)) {
-    std::printf(
-        "usage: lmm import-holden FILE.bin OUT.lmm [--role decompressor|stepper|projector]\n\n"
-        "Converts a network file of the reference implementation (Holden's Motion-Matching:\n"
-        "decompressor.bin, stepper.bin, projector.bin) into an lmm model with the LaFAN1 skeleton,\n"
-        "the standard x layout (27 features) and a latent of 32. The role defaults from the file name.\n");
-    return 0;
-  }
+// 0 when the arguments make Options, else the exit code (2: bad usage).
+int parse(const std::vector<std::string>& args, Options* o) {
   std::vector<std::string> files;
-  std::string role_name;
   for (std::size_t i = 0; i < args.size(); ++i) {
     if (args[i] == "--role" && i + 1 < args.size()) {
-      role_name = args[++i];
+      o->role = args[++i];
     } else if (args[i].rfind("--", 0) == 0) {
       std::fprintf(stderr, "lmm import-holden: unknown option '%s'\n", args[i].c_str());
       return 2;
@@ -77,51 +80,43 @@ int command_import_holden(const std::vector<std::string>& args) {
     }
   }
   if (files.size() != 2) {
-    std::fprintf(stderr, "usage: lmm import-holden FILE.bin OUT.lmm [--role decompressor|stepper|projector]\n");
+    std::fprintf(stderr, "%s", kUsage);
     return 2;
   }
-  const std::string& in = files[0];
-  if (role_name.empty()) {
-    role_name = in.find("stepper") != std::string::npos     ? "stepper"
-                : in.find("projector") != std::string::npos ? "projector"
-                                                            : "decompressor";
+  o->in = files[0];
+  o->out = files[1];
+  if (o->role.empty()) {  // from the file name, as the reference names its files
+    o->role = network_role_name(NetworkRole::Decompressor);
+    for (NetworkRole r : kRoles)
+      if (o->in.find(network_role_name(r)) != std::string::npos) o->role = network_role_name(r);
   }
-  int role = 1;
-  if (role_name == "stepper") {
-    role = 2;
-  } else if (role_name == "projector") {
-    role = 3;
-  } else if (role_name != "decompressor") {
-    std::fprintf(stderr, "lmm import-holden: unknown role '%s'\n", role_name.c_str());
-    return 2;
-  }
-  std::vector<std::uint8_t> bytes;
-  if (!read_file(in, &bytes)) {
-    std::fprintf(stderr, "lmm import-holden: %s: cannot read\n", in.c_str());
-    return 1;
-  }
-  Reader r(std::move(bytes));
-  NetworkSpec net;
-  net.role = role;
+  return 0;
+}
+
+bool parse_role(const std::string& name, NetworkRole* out) {
+  for (NetworkRole r : kRoles)
+    if (name == network_role_name(r)) {
+      *out = r;
+      return true;
+    }
+  return false;
+}
+
+// The reference's network file as a NetworkSpec; empty when it reads, else what is wrong.
+std::string read_network(Reader& r, NetworkSpec* net) {
   std::uint32_t layers = 0;
-  if (!r.array(&net.input_mean) || !r.array(&net.input_std) || !r.array(&net.output_mean) ||
-      !r.array(&net.output_std) || !r.u32(&layers) || layers == 0 || layers > 64) {
-    std::fprintf(stderr, "lmm import-holden: %s: not a network file of the reference layout (bad header)\n",
-                 in.c_str());
-    return 1;
-  }
+  if (!r.array(&net->input_mean) || !r.array(&net->input_std) || !r.array(&net->output_mean) ||
+      !r.array(&net->output_std) || !r.u32(&layers) || layers == 0 || layers > kMaxLayers)
+    return "not a network file of the reference layout (bad header)";
   for (std::uint32_t l = 0; l < layers; ++l) {
     std::uint32_t rows = 0, cols = 0;
     std::vector<float> w, b;
-    if (!r.u32(&rows) || !r.u32(&cols) || !r.floats(std::uint64_t(rows) * cols, &w) || !r.array(&b) ||
-        b.size() != cols) {
-      std::fprintf(stderr, "lmm import-holden: %s: layer %u is truncated or inconsistent\n", in.c_str(), l + 1);
-      return 1;
-    }
+    if (!r.u32(&rows) || !r.u32(&cols) || !r.floats(std::uint64_t(rows) * cols, &w) || !r.array(&b) || b.size() != cols)
+      return "layer " + std::to_string(l + 1) + " is truncated or inconsistent";
     LayerSpec layer;
     layer.inputs = rows;
     layer.outputs = cols;
-    layer.activation = l + 1 < layers ? 1 : 0;
+    layer.activation = static_cast<int>(l + 1 < layers ? Activation::ReLU : Activation::None);
     layer.weight.rows = cols;
     layer.weight.cols = rows;
     layer.weight.f32.resize(w.size());
@@ -129,50 +124,90 @@ int command_import_holden(const std::vector<std::string>& args) {
       for (std::uint32_t o = 0; o < cols; ++o)
         layer.weight.f32[std::size_t(o) * rows + i] = w[std::size_t(i) * cols + o];
     layer.bias = std::move(b);
-    net.layers.push_back(std::move(layer));
+    net->layers.push_back(std::move(layer));
   }
-  if (r.pos() != r.size()) {
-    std::fprintf(stderr, "lmm import-holden: %s: %zu unexpected bytes after the last layer\n", in.c_str(),
-                 r.size() - r.pos());
-    return 1;
-  }
+  if (r.pos() != r.size()) return std::to_string(r.size() - r.pos()) + " unexpected bytes after the last layer";
   // The reference stores std 0 for constant dimensions. An input of std 0 is constant, so any
   // divisor gives the same (zero) normalised value: 1. An output of std 0 is always its mean,
   // which the format says as it is (an output std of 0); 1 would emit the raw, untrained value.
-  for (float& s : net.input_std)
+  for (float& s : net->input_std)
     if (!(s > 0.0f)) s = 1.0f;
-  for (float& s : net.output_std)
+  for (float& s : net->output_std)
     if (!(s >= 0.0f)) s = 0.0f;
+  return {};
+}
 
-  ModelSpec spec;
-  spec.producer = "lmm import-holden " + in;
-  spec.metadata = {{"source", in}, {"source_format", "Holden Motion-Matching network .bin"}};
-  for (std::size_t j = 0; j < 23; ++j) {
-    spec.names.push_back(kLafanNames[j]);
-    spec.parents.push_back(kLafanParents[j]);
+std::int16_t lafan_joint(const char* name) {
+  for (std::size_t j = 0; j < kLafanJoints; ++j)
+    if (std::strcmp(kLafanNames[j], name) == 0) return static_cast<std::int16_t>(j);
+  return -1;
+}
+
+// The reference's LaFAN1 skeleton and the standard layouts (its offsets are not in the file: 0).
+void lafan_skeleton(ModelSpec* spec) {
+  spec->names.assign(std::begin(kLafanNames), std::end(kLafanNames));
+  spec->parents.assign(std::begin(kLafanParents), std::end(kLafanParents));
+  spec->offsets.assign(kLafanJoints * 3, 0.0f);
+  spec->fps = kLafanFps;
+  spec->source_fps = kLafanSourceFps;
+  spec->hips = lafan_joint("Hips");
+  spec->left_foot = lafan_joint("LeftFoot");
+  spec->right_foot = lafan_joint("RightFoot");
+  spec->left_toe = lafan_joint("LeftToe");
+  spec->right_toe = lafan_joint("RightToe");
+  spec->x_segments = feature_segments(&spec->x_size);
+  spec->y_segments = pose_segments(kLafanJoints, &spec->y_size);
+  spec->z_size = kHoldenLatent;
+}
+
+}  // namespace
+
+int command_import_holden(const std::vector<std::string>& args) {
+  if (wants_help(args)) {
+    std::printf(
+        "%s\n"
+        "Converts a network file of the reference implementation (Holden's Motion-Matching:\n"
+        "decompressor.bin, stepper.bin, projector.bin) into an lmm model with the LaFAN1 skeleton,\n"
+        "the standard x layout and a latent of %u. The role defaults from the file name\n"
+        "(decompressor when it names none).\n",
+        kUsage, kHoldenLatent);
+    return 0;
   }
-  spec.offsets.assign(23 * 3, 0.0f);
-  spec.fps = 60.0f;
-  spec.source_fps = 30.0f;
-  spec.hips = 1;
-  spec.left_foot = 4;
-  spec.right_foot = 8;
-  spec.left_toe = 5;
-  spec.right_toe = 9;
-  spec.x_segments = feature_segments(&spec.x_size);
-  spec.y_segments = pose_segments(23, &spec.y_size);
-  spec.z_size = 32;
+  Options o;
+  if (const int code = parse(args, &o)) return code;
+  NetworkSpec net;
+  NetworkRole role;
+  if (!parse_role(o.role, &role)) {
+    std::fprintf(stderr, "lmm import-holden: unknown role '%s'\n", o.role.c_str());
+    return 2;
+  }
+  net.role = static_cast<int>(role);
+  std::vector<std::uint8_t> bytes;
+  if (!read_file(o.in, &bytes)) {
+    std::fprintf(stderr, "lmm import-holden: %s: cannot read\n", o.in.c_str());
+    return 1;
+  }
+  Reader r(std::move(bytes));
+  if (const std::string problem = read_network(r, &net); !problem.empty()) {
+    std::fprintf(stderr, "lmm import-holden: %s: %s\n", o.in.c_str(), problem.c_str());
+    return 1;
+  }
+  const std::size_t layers = net.layers.size();
+  ModelSpec spec;
+  spec.producer = "lmm import-holden " + o.in;
+  spec.metadata = {{"source", o.in}, {"source_format", "Holden Motion-Matching network .bin"}};
+  lafan_skeleton(&spec);
   spec.networks.push_back(std::move(net));
-  Status st = write_model_file(files[1], spec);
+  Status st = write_model_file(o.out, spec);
   if (st) {
-    auto check = Model::load_file(files[1]);
+    auto check = Model::load_file(o.out);
     if (!check) st = check.status();
   }
   if (!st) {
     std::fprintf(stderr, "lmm import-holden: %s\n", st.message().c_str());
     return 1;
   }
-  std::printf("wrote %s: %s with %u layers\n", files[1].c_str(), role_name.c_str(), layers);
+  std::printf("wrote %s: %s with %zu layers\n", o.out.c_str(), o.role.c_str(), layers);
   return 0;
 }
 
