@@ -67,23 +67,17 @@ j = max(e["per_joint"], key=lambda r: r["p99_cm"])
 print(f"joint with the largest p99: {j['joint']} ({j['p99_cm']:.2f} cm; every joint in joints.png)")
 PYEOF
 step "5/6 compare (runtime, C++)"
+# The same figures from the runtime's own decode (tests/python/test_compare.py holds the two equal).
 "$LMM_BIN" compare "$OUT/model.lmm" "$OUT/raw.lmm" --json --worst 10 > "$OUT/compare.json"
-"$PY" - "$OUT/evaluate.json" "$OUT/compare.json" <<'PYEOF'
-import json, sys
-py, cpp = (json.load(open(p)) for p in sys.argv[1:3])
-worst = max(abs(py[k] - cpp[k]) for k in ("mean_joint_error_cm", "p95_joint_error_cm", "p99_joint_error_cm",
-                                          "p999_joint_error_cm", "max_joint_error_cm"))
-ok = worst < 0.01 and py["frames"] == cpp["frames"] and py["compressed_bytes"] == cpp["compressed_bytes"]
-print(f"trainer and runtime {'agree' if ok else 'DISAGREE'}: largest difference {worst:.6f} cm (limit 0.01)")
-sys.exit(0 if ok else 1)
-PYEOF
+"$LMM_BIN" compare "$OUT/model.lmm" "$OUT/raw.lmm" > "$OUT/compare.txt"
+head -4 "$OUT/compare.txt"
 step "int8: post-training quantisation of the same decompressor (first layer kept float32; --all-int8 for all)"
 "$PY" -m lmm_train quantise "$OUT/model.lmm" "$OUT/model_int8.lmm"
 "$LMM_BIN" compare "$OUT/model_int8.lmm" "$OUT/raw.lmm" --json > "$OUT/compare_int8.json"
 "$PY" -c "import json,sys; e=json.load(open(sys.argv[1])); print(f\"int8: mean {e['mean_joint_error_cm']:.3f}, p99 {e['p99_joint_error_cm']:.3f}, p99.9 {e['p999_joint_error_cm']:.3f}, max {e['max_joint_error_cm']:.2f} cm, {e['ns_per_pose_batch256']:.0f} ns per pose (batch 256, {e['kernel_path']})\")" "$OUT/compare_int8.json"
 step "6/6 a reconstructed clip as BVH"
 "$LMM_BIN" decompress "$OUT/model.lmm" --clip 0 --out "$OUT/clip0_reconstructed.bvh"
-"$PY" -m lmm_train bvh "$OUT/model.lmm" --clip 0 --raw "$OUT/raw.lmm" --out "$OUT/clip0_original.bvh"
+"$LMM_BIN" decompress "$OUT/model.lmm" --clip 0 --raw "$OUT/raw.lmm" --out "$OUT/clip0_original.bvh"
 if [ "$BENCH" = 1 ] && [ -x "$ROOT_DIR/run" ]; then
   step "benchmarks (quick)"
   "$ROOT_DIR/run" bench --quick --model "$OUT/model.lmm" --raw "$OUT/raw.lmm" --int8 "$OUT/model_int8.lmm"
