@@ -85,8 +85,9 @@ def clang_tidy(build: Path) -> list[str]:
                       if e["file"].startswith(str(ROOT) + "/") and "/generated/" not in e["file"]})
 
     def one(source: str) -> list[str]:
-        run = subprocess.run(["clang-tidy", "-p", str(build), "--quiet", source],
-                             cwd=ROOT, capture_output=True, text=True)
+        # The compile database holds GCC flags that clang does not know (-Wno-maybe-uninitialized).
+        run = subprocess.run(["clang-tidy", "-p", str(build), "--quiet", "--extra-arg=-Wno-unknown-warning-option",
+                              source], cwd=ROOT, capture_output=True, text=True)
         return [line.replace(str(ROOT) + "/", "") for line in run.stdout.splitlines()
                 if ": error:" in line or ": warning:" in line]
 

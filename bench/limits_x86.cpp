@@ -123,7 +123,7 @@ __attribute__((target("avx2"))) std::int32_t dot_peak_avx2_maddubs(std::int64_t 
 
 __attribute__((target("avx512f,avx512bw"))) std::int32_t dot_peak_avx512bw_maddubs(std::int64_t iterations) {
   const __m512i b = _mm512_set1_epi8(-2), ones = _mm512_set1_epi16(1);
-#define DECL(i) __m512i c##i = _mm512_set1_epi32(i), a##i = _mm512_set1_epi8(static_cast<char>(3 + i));
+#define DECL(i) __m512i c##i = _mm512_set1_epi32(i), a##i = _mm512_set1_epi8(static_cast<char>(3 + (i)));
   LMM_ACC12(DECL)
 #undef DECL
   for (std::int64_t k = 0; k < iterations; ++k) {
