@@ -1,8 +1,11 @@
 #pragma once
 
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
+
+#include "lmm/model.h"
 
 namespace lmm::tools {
 
@@ -16,6 +19,9 @@ int command_eval(const std::vector<std::string>& args);
 
 // True when args has "--help" or "-h".
 bool wants_help(const std::vector<std::string>& args);
+
+// The model at `path`, or nothing after printing "lmm COMMAND: why" to stderr.
+std::optional<Model> load_model(const char* command, const std::string& path);
 
 // Appends the whole file at `path` to `out`; false when it cannot be opened or read.
 bool read_file(const std::string& path, std::vector<std::uint8_t>* out);

@@ -365,16 +365,10 @@ int command_compare(const std::vector<std::string>& args) {
   }
   Options o;
   if (const int code = parse(args, &o)) return code;
-  auto model = Model::load_file(o.model);
-  if (!model) {
-    std::fprintf(stderr, "lmm compare: %s\n", model.status().message().c_str());
-    return 1;
-  }
-  auto raw = Model::load_file(o.raw);
-  if (!raw) {
-    std::fprintf(stderr, "lmm compare: %s\n", raw.status().message().c_str());
-    return 1;
-  }
+  std::optional<Model> model = load_model("compare", o.model);
+  if (!model) return 1;
+  std::optional<Model> raw = load_model("compare", o.raw);
+  if (!raw) return 1;
   if (const std::string problem = check(*model, *raw, o); !problem.empty()) {
     std::fprintf(stderr, "lmm compare: %s\n", problem.c_str());
     return 1;

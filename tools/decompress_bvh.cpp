@@ -195,25 +195,17 @@ int command_decompress(const std::vector<std::string>& args) {
   }
   Options o;
   if (const int code = parse(args, &o)) return code;
-  auto model = Model::load_file(o.model);
-  if (!model) {
-    std::fprintf(stderr, "lmm decompress: %s\n", model.status().message().c_str());
-    return 1;
-  }
+  std::optional<Model> model = load_model("decompress", o.model);
+  if (!model) return 1;
   std::optional<Model> raw;
   if (!o.raw.empty()) {
-    auto loaded = Model::load_file(o.raw);
-    if (!loaded) {
-      std::fprintf(stderr, "lmm decompress: %s\n", loaded.status().message().c_str());
-      return 1;
-    }
-    if (!loaded->database().y.present || loaded->skeleton().names != model->skeleton().names ||
-        loaded->database().frames != model->database().frames) {
+    if (!(raw = load_model("decompress", o.raw))) return 1;
+    if (!raw->database().y.present || raw->skeleton().names != model->skeleton().names ||
+        raw->database().frames != model->database().frames) {
       std::fprintf(stderr, "lmm decompress: %s has no pose vectors y of %s's skeleton and frames\n", o.raw.c_str(),
                    o.model.c_str());
       return 1;
     }
-    raw = std::move(loaded).value();
   }
   const DatabaseInfo& db = model->database();
   if (static_cast<std::size_t>(o.clip) >= db.clips.size()) {

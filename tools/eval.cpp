@@ -97,11 +97,8 @@ int command_eval(const std::vector<std::string>& args) {
     std::fprintf(stderr, "lmm eval: %s is an input (MODEL or IN); refusing to overwrite it\n", out.c_str());
     return 2;
   }
-  auto model = Model::load_file(model_path);
-  if (!model) {
-    std::fprintf(stderr, "lmm eval: %s\n", model.status().message().c_str());
-    return 1;
-  }
+  std::optional<Model> model = load_model("eval", model_path);
+  if (!model) return 1;
   const NetworkInfo* net = model->network(role);
   if (!net) {
     std::fprintf(stderr, "lmm eval: %s has no %s\n", model_path.c_str(), network_role_name(role));

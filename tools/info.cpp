@@ -1,7 +1,9 @@
 // lmm info / lmm verify, and the helpers every command shares (commands.h)
 #include <cstdint>
 #include <cstdio>
+#include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "commands.h"
@@ -25,6 +27,15 @@ bool read_file(const std::string& path, std::vector<std::uint8_t>* out) {
   const bool ok = !std::ferror(f);
   std::fclose(f);
   return ok;
+}
+
+std::optional<Model> load_model(const char* command, const std::string& path) {
+  auto model = Model::load_file(path);
+  if (!model) {
+    std::fprintf(stderr, "lmm %s: %s\n", command, model.status().message().c_str());
+    return std::nullopt;
+  }
+  return std::optional<Model>(std::move(model).value());
 }
 
 namespace {
@@ -151,11 +162,8 @@ int command_info(const std::vector<std::string>& args) {
     std::fprintf(stderr, "usage: lmm info FILE [--json]\n");
     return 2;
   }
-  auto model = Model::load_file(path);
-  if (!model) {
-    std::fprintf(stderr, "lmm info: %s\n", model.status().message().c_str());
-    return 1;
-  }
+  const std::optional<Model> model = load_model("info", path);
+  if (!model) return 1;
   if (json) {
     std::printf("%s\n", info_json(*model).c_str());
   } else {
