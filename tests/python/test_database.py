@@ -54,7 +54,7 @@ def test_pose_vector_layout_and_fk(tmp_path):
     j, k = db.names.index("LeftLeg"), db.names.index("LeftFoot")
     np.testing.assert_allclose(np.linalg.norm(gpos[:, k] - gpos[:, j], axis=-1), 0.42, atol=1e-5)
     # Rotations in y are valid 2-column matrices.
-    txy = database.decode_y(db.y.astype(np.float64), db.joints)["txy"]
+    txy = layouts.rotations(db.y.astype(np.float64), layouts.pose_layout(db.joints))
     np.testing.assert_allclose(np.linalg.norm(txy[..., 0], axis=-1), 1.0, atol=1e-5)
     np.testing.assert_allclose(np.sum(txy[..., 0] * txy[..., 1], axis=-1), 0.0, atol=1e-5)
 

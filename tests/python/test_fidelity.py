@@ -140,10 +140,12 @@ MIRROR_SETS = {
 def _world(clip, parents):
     """Per frame, world rotations and positions of every joint below the simulation bone."""
     J = len(parents)
-    d = layouts.split_pose(clip.y.astype(np.float64), J)
+    L, y = layouts.pose_layout(J), clip.y.astype(np.float64)
     F = len(clip.y)
-    lrot = np.concatenate([clip.root_rotation[:, None].astype(np.float64), quat.from_xform_xy(d["txy"])], axis=1)
-    lpos = np.concatenate([clip.root_position[:, None].astype(np.float64), d["pos"]], axis=1)
+    lrot = np.concatenate([clip.root_rotation[:, None].astype(np.float64), quat.from_xform_xy(layouts.rotations(y, L))],
+                          axis=1)
+    lpos = np.concatenate([clip.root_position[:, None].astype(np.float64), layouts.segment(y, L, "local_position")],
+                          axis=1)
     assert lrot.shape[:2] == (F, J)
     return quat.fk(lrot, lpos, parents)
 
@@ -183,8 +185,8 @@ def test_mirroring_through_the_database_build(name):
         mrot, _ = quat.ik(gm_r[:, 1:], gm_p[:, 1:], sub)
         np.testing.assert_allclose(quat.abs(quat.unroll(r1))[:, 1:], quat.abs(mrot)[:, 1:], atol=1e-4)
         for key, clip in (("orig", o), ("mirr", m)):
-            d = layouts.split_pose(clip.y.astype(np.float64), len(parents))
-            w = quat.from_xform_xy(d["txy"])[..., 0]
+            txy = layouts.rotations(clip.y.astype(np.float64), layouts.pose_layout(len(parents)))
+            w = quat.from_xform_xy(txy)[..., 0]
             angle[key].append(np.degrees(2.0 * np.arccos(np.clip(np.abs(w), 0.0, 1.0))))
     orig, mirr = np.concatenate(angle["orig"]), np.concatenate(angle["mirr"])
     # Per joint, the mirror's rotations are the same kind as the counterpart's (a Head turned

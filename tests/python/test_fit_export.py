@@ -6,7 +6,7 @@ import sys
 import numpy as np
 import pytest
 
-from lmm_train import data, database, evaluate, fit, lmmfile, skeleton
+from lmm_train import data, database, evaluate, fit, layouts, lmmfile, skeleton
 
 TINY = dict(latent=8, compressor_hidden=[32, 32], decompressor_hidden=[48], batch=16, log_every=10,
             checkpoint_every=1000)
@@ -139,7 +139,7 @@ def test_reference_training_choices_train(db, tmp_path, option):
     if "contact_weight" in option:
         assert t.weights["contacts"] == 2.0
     L_x = t.x_layout
-    plain = fit.group_std(db.x, fit.feature_groups(L_x), floor=1e-8)
+    plain = fit.group_std(db.x, layouts.groups(L_x), floor=1e-8)
     d = L_x.segment("trajectory_direction")
     if option.get("x_norm") == "group":
         np.testing.assert_allclose(t.norm["x_std"][d], plain[d], rtol=1e-2)

@@ -34,8 +34,8 @@ class Database:
     source_fps: float
     roles: dict                       # role -> joint index (in this skeleton)
     clips: list                       # (name, start, end)
-    x: np.ndarray                     # [N, 27] float32
-    y: np.ndarray                     # [N, D] float32
+    x: np.ndarray                     # [N, X] float32 (layouts.feature_layout)
+    y: np.ndarray                     # [N, D] float32 (layouts.pose_layout)
     root_position: np.ndarray         # [N, 3] world position of the simulation bone
     root_rotation: np.ndarray         # [N, 4]
     info: dict = field(default_factory=dict)
@@ -503,7 +503,8 @@ def simulation_bone(grot: np.ndarray, gpos: np.ndarray, offsets: np.ndarray, par
 
 
 def clip_features_and_pose(lrot, lpos, parents, roles, fps) -> tuple:
-    """x [F, 27] and y [F, D] of one clip whose joint 0 is the simulation bone (world space)."""
+    """x [F, X] (layouts.feature_layout) and y [F, D] (layouts.pose_layout) of one clip whose joint 0
+    is the simulation bone (world space)."""
     F, J = lrot.shape[:2]
     lvel = central_difference(lpos, fps)
     lang = angular_velocity(lrot, fps)
@@ -514,14 +515,18 @@ def clip_features_and_pose(lrot, lpos, parents, roles, fps) -> tuple:
     def local(v):
         return quat.inv_mul_vec(r0, v)
     lf, rf, hips = roles["left_foot"], roles["right_foot"], roles["hips"]
-    parts = [local(gpos[:, lf] - p0), local(gpos[:, rf] - p0), local(gvel[:, lf]), local(gvel[:, rf]), local(gvel[:, hips])]
     traj_pos, traj_dir = [], []
     for k60 in TRAJECTORY_FRAMES_60HZ:
         k = max(1, int(round(k60 * fps / 60.0)))
         idx = np.minimum(np.arange(F) + k, F - 1)
         traj_pos.append(local(p0[idx] - p0)[:, [0, 2]])
         traj_dir.append(local(quat.mul_vec(r0[idx], np.broadcast_to(FORWARD, p0.shape)))[:, [0, 2]])
-    x = np.concatenate(parts + traj_pos + traj_dir, axis=-1)
+    x = layouts.pack({
+        "left_foot_position": local(gpos[:, lf] - p0), "right_foot_position": local(gpos[:, rf] - p0),
+        "left_foot_velocity": local(gvel[:, lf]), "right_foot_velocity": local(gvel[:, rf]),
+        "hip_velocity": local(gvel[:, hips]),
+        "trajectory_position": np.concatenate(traj_pos, axis=-1),
+        "trajectory_direction": np.concatenate(traj_dir, axis=-1)}, layouts.feature_layout())
 
     toes = [roles.get("left_toe", lf), roles.get("right_toe", rf)]
     speed = np.linalg.norm(gvel[:, toes], axis=-1)
@@ -530,14 +535,14 @@ def clip_features_and_pose(lrot, lpos, parents, roles, fps) -> tuple:
     padded = np.concatenate([np.repeat(contact[:1], 2, 0), contact, np.repeat(contact[-1:], 2, 0)], 0)
     contact = (sum(padded[i:i + F] for i in range(5)) >= 3).astype(np.float64)
 
-    y = np.concatenate([
-        lpos[:, 1:].reshape(F, -1),
-        quat.to_xform_xy(lrot[:, 1:]).reshape(F, -1),
-        lvel[:, 1:].reshape(F, -1),
-        lang[:, 1:].reshape(F, -1),
-        quat.inv_mul_vec(lrot[:, 0], lvel[:, 0]),
-        quat.inv_mul_vec(lrot[:, 0], lang[:, 0]),
-        contact], axis=-1)
+    y = layouts.pack({
+        "local_position": lpos[:, 1:],
+        layouts.ROTATION: quat.to_xform_xy(lrot[:, 1:]).reshape(F, J - 1, -1),
+        "local_velocity": lvel[:, 1:],
+        "local_angular_velocity": lang[:, 1:],
+        "root_velocity": quat.inv_mul_vec(lrot[:, 0], lvel[:, 0]),
+        "root_angular_velocity": quat.inv_mul_vec(lrot[:, 0], lang[:, 0]),
+        "contacts": contact}, layouts.pose_layout(J))
     return x, y, gpos
 
 
@@ -666,20 +671,15 @@ def build(paths: list, cfg: SkeletonConfig, target_fps: float | None = 60.0, mir
                     info={"units": ref["units"], "mirrored": mirror, "trimmed": trim, "files": len(paths)})
 
 
-def decode_y(y: np.ndarray, joints: int) -> dict:
-    """Split pose vectors [..., D] into their parts (joints 1..J-1)."""
-    return layouts.split_pose(y, joints)
-
-
 def pose_fk(y: np.ndarray, parents) -> tuple:
     """Character-space global rotations [..., J, 4] and positions [..., J, 3] of pose vectors
     (the simulation bone at the origin), as lmm::decode_pose computes them."""
     J = len(parents)
-    d = decode_y(y, J)
+    L = layouts.pose_layout(J)
     lead = y.shape[:-1]
     rot = np.zeros(lead + (J, 4))
     rot[..., 0] = 1.0
     pos = np.zeros(lead + (J, 3))
-    rot[..., 1:, :] = quat.from_xform_xy(d["txy"])
-    pos[..., 1:, :] = d["pos"]
+    rot[..., 1:, :] = quat.from_xform_xy(layouts.rotations(y, L))
+    pos[..., 1:, :] = layouts.segment(y, L, "local_position")
     return quat.fk(rot, pos, parents)

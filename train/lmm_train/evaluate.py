@@ -94,7 +94,9 @@ def tail(pos: np.ndarray, clips: list, names: list, worst: int) -> dict:
 def root_trajectory(y: np.ndarray, joints: int, fps: float, clips: list) -> tuple:
     """World rotation [N, 4] and position [N, 3] of the simulation bone, integrated per clip from
     the pose vectors' root velocity and angular velocity (in the root's frame), from the origin."""
-    d = layouts.split_pose(y.astype(np.float64), joints)
+    L = layouts.pose_layout(joints)
+    rvel = layouts.segment(y.astype(np.float64), L, "root_velocity")
+    rang = layouts.segment(y.astype(np.float64), L, "root_angular_velocity")
     rot = np.zeros((len(y), 4))
     pos = np.zeros((len(y), 3))
     dt = 1.0 / fps
@@ -102,8 +104,8 @@ def root_trajectory(y: np.ndarray, joints: int, fps: float, clips: list) -> tupl
         r, p = np.array([1.0, 0.0, 0.0, 0.0]), np.zeros(3)
         for f in range(s, e):
             rot[f], pos[f] = r, p
-            p = p + quat.mul_vec(r, d["rvel"][f]) * dt
-            r = quat.normalize(quat.mul(r, quat.from_scaled_angle_axis(d["rang"][f] * dt)))
+            p = p + quat.mul_vec(r, rvel[f]) * dt
+            r = quat.normalize(quat.mul(r, quat.from_scaled_angle_axis(rang[f] * dt)))
     return rot, pos
 
 
@@ -111,7 +113,7 @@ def foot_sliding(y_pred: np.ndarray, y_true: np.ndarray, parents, toes: list, fp
     """Mean horizontal speed (cm/s) of the toes in the frames where the data says they are in
     contact, the reconstructed poses placed on the data's root trajectory (0 would be no slide)."""
     joints = len(parents)
-    contact = layouts.split_pose(y_true, joints)["contacts"] > 0.5
+    contact = layouts.segment(y_true, layouts.pose_layout(joints), "contacts") > 0.5
     rot, pos = root_trajectory(y_true, joints, fps, clips)
     _, g = pose_fk(y_pred.astype(np.float64), parents)
     world = pos[:, None] + quat.mul_vec(rot[:, None], g[:, toes])

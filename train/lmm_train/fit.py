@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import layouts
 from .database import Database
 from .errors import UserError
 
@@ -25,6 +26,11 @@ WEIGHTS = {
     "sreg": 0.1, "lreg": 0.1, "vreg": 0.01,
 }
 FK_TERMS = ("chr_pos", "chr_txy", "chr_vel", "chr_ang", "cvel_pos", "cvel_rot")
+# The L1 terms on y itself: the pose segment each compares.
+LOCAL_TERMS = {"loc_pos": "local_position", "loc_txy": layouts.ROTATION, "loc_vel": "local_velocity",
+               "loc_ang": "local_angular_velocity", "loc_rvel": "root_velocity",
+               "loc_rang": "root_angular_velocity", "contacts": "contacts"}
+ROOT_SEGMENTS = ("root_velocity", "root_angular_velocity")  # taken from the data with fk_root="data"
 # The matcher's feature weights (the reference's controller.cpp defaults), per x segment.
 MATCHER_WEIGHTS = {"left_foot_position": 0.75, "right_foot_position": 0.75, "left_foot_velocity": 1.0,
                    "right_foot_velocity": 1.0, "hip_velocity": 1.0, "trajectory_position": 1.0,
@@ -82,32 +88,10 @@ def group_std(v: np.ndarray, groups: list, floor: float = 1e-3) -> np.ndarray:
     return std.astype(np.float32)
 
 
-def pose_groups(joints: int) -> list:
-    s = joints - 1
-    o, out = 0, []
-    for size in (3 * s, 6 * s, 3 * s, 3 * s, 3, 3, 2):
-        out.append(slice(o, o + size))
-        o += size
-    return out
-
-
-def q_groups(joints: int) -> list:
-    s = joints - 1
-    o, out = 0, []
-    for size in (3 * s, 6 * s, 3 * s, 3 * s):
-        out.append(slice(o, o + size))
-        o += size
-    return out
-
-
-def feature_groups(x_layout) -> list:
-    return [slice(o, o + n) for _, o, n in x_layout.segments]
-
-
 def matcher_scale(x: np.ndarray, x_layout) -> np.ndarray:
     """The matcher's normalisation of x as one scale per dimension: each segment's standard
     deviation (one per segment, as the reference's database.h) divided by its weight."""
-    std = group_std(x, feature_groups(x_layout), floor=1e-8).astype(np.float64)
+    std = group_std(x, layouts.groups(x_layout), floor=1e-8).astype(np.float64)
     for name, o, n in x_layout.segments:
         std[o:o + n] /= MATCHER_WEIGHTS[name]
     return std.astype(np.float32)
@@ -122,7 +106,7 @@ def dim_std(v: np.ndarray) -> np.ndarray:
 class Trainer:
     def __init__(self, db: Database, cfg: FitConfig, out_dir: Path, log=print):
         import torch
-        from . import layouts, nets, torchfk
+        from . import nets, torchfk
         configure_threads(cfg.threads)
         torch.manual_seed(cfg.seed)
         self.torch = torch
@@ -131,12 +115,15 @@ class Trainer:
         self.fk = torchfk.PoseFK(db.parents)
         self.x_layout = layouts.feature_layout()
         J = db.joints
-        y_layout = layouts.pose_layout(J)
-        rv, ra = y_layout.segment("root_velocity"), y_layout.segment("root_angular_velocity")
-        self.root_slice = slice(rv.start, ra.stop)
-        if db.y.shape[1] != layouts.pose_layout(J).size:
+        self.y_layout = layouts.pose_layout(J)
+        self.q_layout = layouts.character_layout(J)
+        root = np.zeros(self.y_layout.size, bool)
+        for name in ROOT_SEGMENTS:
+            root[self.y_layout.segment(name)] = True
+        self.root_mask = torch.as_tensor(root)
+        if db.y.shape[1] != self.y_layout.size:
             raise UserError(f"the database's pose vectors have {db.y.shape[1]} values, expected "
-                            f"{layouts.pose_layout(J).size} for {J} joints")
+                            f"{self.y_layout.size} for {J} joints")
         self.Y = torch.as_tensor(db.y, dtype=torch.float32)
         self.X = torch.as_tensor(db.x, dtype=torch.float32)
         with torch.no_grad():
@@ -148,9 +135,9 @@ class Trainer:
         self.norm = {
             "x_mean": db.x.mean(0).astype(np.float32),
             "x_std": matcher_scale(db.x, self.x_layout) if cfg.x_norm == "matcher" else
-            group_std(db.x, feature_groups(self.x_layout)),
-            "y_mean": db.y.mean(0).astype(np.float32), "y_std": group_std(y_np, pose_groups(J)),
-            "q_mean": q_np.mean(0).astype(np.float32), "q_std": group_std(q_np, q_groups(J)),
+            group_std(db.x, layouts.groups(self.x_layout)),
+            "y_mean": db.y.mean(0).astype(np.float32), "y_std": group_std(y_np, layouts.groups(self.y_layout)),
+            "q_mean": q_np.mean(0).astype(np.float32), "q_std": group_std(q_np, layouts.groups(self.q_layout)),
         }
         # The decompressor's output scale; the compressor's input keeps y_std (it divides by it).
         self.norm["out_std"] = dim_std(y_np) if cfg.output_norm == "dim" else self.norm["y_std"]
@@ -235,19 +222,16 @@ class Trainer:
         Z = self.encode(Yg, Qg)
         Zd = self.latent_fn(Z) if self.latent_fn else Z
         Yt = self.decode(Xg, Zd, self.decompress_fn or self.decompressor)
-        pg, pt = self.fk.split(Yg), self.fk.split(Yt)
         dt = self.db.fps
         L = {}
 
         def l1(a, b):
             return torch.mean(torch.abs(a - b))
-        L["loc_pos"] = l1(pg["pos"], pt["pos"])
-        L["loc_txy"] = l1(pg["txy"], pt["txy"])
-        L["loc_vel"] = l1(pg["vel"], pt["vel"])
-        L["loc_ang"] = l1(pg["ang"], pt["ang"])
-        L["loc_rvel"] = l1(pg["rvel"], pt["rvel"])
-        L["loc_rang"] = l1(pg["rang"], pt["rang"])
-        L["contacts"] = l1(pg["contacts"], pt["contacts"])
+
+        def local(Y, name):
+            return layouts.segment(Y, self.y_layout, name)
+        for term, name in LOCAL_TERMS.items():
+            L[term] = l1(local(Yg, name), local(Yt, name))
 
         def frames(v):
             return v.reshape((B, W) + v.shape[1:])
@@ -255,15 +239,16 @@ class Trainer:
         def dvel(v):
             v = frames(v)
             return (v[:, 1:] - v[:, :-1]) * dt
-        L["lvel_pos"] = l1(dvel(pg["pos"]), dvel(pt["pos"]))
-        L["lvel_rot"] = l1(dvel(pg["txy"]), dvel(pt["txy"]))
+        L["lvel_pos"] = l1(dvel(local(Yg, "local_position")), dvel(local(Yt, "local_position")))
+        L["lvel_rot"] = l1(dvel(local(Yg, layouts.ROTATION)), dvel(local(Yt, layouts.ROTATION)))
         if self.cfg.fk_loss:
-            s = self.db.joints - 1
-            gg = {"pos": Qg[:, :3 * s].reshape(-1, s, 3), "txy": Qg[:, 3 * s:9 * s].reshape(-1, s, 3, 2),
-                  "vel": Qg[:, 9 * s:12 * s].reshape(-1, s, 3), "ang": Qg[:, 12 * s:15 * s].reshape(-1, s, 3)}
+            Ql = self.q_layout
+            gg = {"pos": layouts.segment(Qg, Ql, "character_position"),
+                  "txy": layouts.rotations(Qg, Ql, "character_rotation_xform_xy"),
+                  "vel": layouts.segment(Qg, Ql, "character_velocity"),
+                  "ang": layouts.segment(Qg, Ql, "character_angular_velocity")}
             if self.cfg.fk_root == "data":  # the root's motion from the data, as the reference
-                root = self.root_slice
-                Yt = torch.cat([Yt[:, :root.start], Yg[:, root], Yt[:, root.stop:]], dim=-1)
+                Yt = torch.where(self.root_mask, Yg, Yt)
             gt = self.fk(Yt)
             if self.cfg.rotation_loss == "full":
                 g_rot, t_rot = torchfk.xform_from_xy(gg["txy"]), gt["rot"]
@@ -304,7 +289,6 @@ class Trainer:
         """Per database frame, the largest character-space joint position error (m) of the
         current networks."""
         torch = self.torch
-        s = self.db.joints - 1
         out = []
         self.compressor.eval()
         self.decompressor.eval()
@@ -312,7 +296,8 @@ class Trainer:
             for i in range(0, len(self.Y), 8192):
                 Yg, Qg, Xg = self.Y[i:i + 8192], self.Q[i:i + 8192], self.X[i:i + 8192]
                 Yt = self.decode(Xg, self.encode(Yg, Qg))
-                d = torch.linalg.norm(self.fk(Yt)["pos"] - Qg[:, :3 * s].reshape(-1, s, 3), dim=-1)
+                d = torch.linalg.norm(self.fk(Yt)["pos"] - layouts.segment(Qg, self.q_layout, "character_position"),
+                                      dim=-1)
                 out.append(d.max(dim=-1).values.numpy())
         self.compressor.train()
         self.decompressor.train()

@@ -1,6 +1,8 @@
 """Golden vectors for the C++ tests: models written by this package, inputs, and the outputs
 the trainer side computes for them. `python -m lmm_train golden DIR` writes, per case NAME:
-  NAME.lmm, NAME.in.f32 (rows x inputs), NAME.out.f32 (rows x outputs), and NAME.json.
+  NAME.lmm, NAME.in.f32 (rows x inputs), NAME.out.f32 (rows x outputs), and NAME.json (with the
+  x and y layouts' segments: name, offset, size); index.txt lists the cases, layouts.txt every
+  case's segments (case x|y name offset size, pose_fk's too).
 """
 from __future__ import annotations
 
@@ -9,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import lmmfile, testmodel
+from . import layouts, lmmfile, testmodel
 
 # name: (role, layer sizes, hidden activation)
 FLOAT_CASES = {
@@ -23,15 +25,24 @@ def _model_for(role: str, sizes: list, activation: str, seed: int) -> lmmfile.Mo
     rng = np.random.default_rng(seed)
     net = testmodel.random_network(role, sizes, rng, activation)
     if role == "decompressor":
-        y = sizes[-1]
-        joints = (y - 8) // 15 + 1
-        z = sizes[0] - 27
+        joints = layouts.joints_from_pose_size(sizes[-1])
+        z = sizes[0] - layouts.feature_layout().size
     else:  # compressor: y in, z out
-        joints = (sizes[0] - 8) // 15 + 1
+        joints = layouts.joints_from_pose_size(sizes[0])
         z = sizes[-1]
     m = testmodel.random_model(joints=joints, z_size=z, hidden=(), seed=seed)
     m.networks = [net]
     return m
+
+
+def _segments(layout: lmmfile.Layout) -> list:
+    return [{"name": n, "offset": o, "size": s} for n, o, s in layout.segments]
+
+
+def write_meta(out: Path, name: str, m: lmmfile.ModelFile, fields: dict) -> None:
+    """NAME.json: the case's fields, and the x and y layouts of its model file (segments by name)."""
+    meta = {**fields, "x_layout": _segments(m.x_layout), "y_layout": _segments(m.y_layout)}
+    (out / f"{name}.json").write_text(json.dumps(meta))
 
 
 def write_float_case(out: Path, name: str, role: str, sizes: list, activation: str, seed: int, rows: int = 16) -> None:
@@ -43,9 +54,8 @@ def write_float_case(out: Path, name: str, role: str, sizes: list, activation: s
     lmmfile.write(out / f"{name}.lmm", m)
     inputs.tofile(out / f"{name}.in.f32")
     outputs.tofile(out / f"{name}.out.f32")
-    (out / f"{name}.json").write_text(json.dumps({
-        "role": role, "rows": rows, "inputs": sizes[0], "outputs": sizes[-1], "sizes": sizes,
-        "activation": activation, "seed": seed, "computed_by": "numpy float64"}))
+    write_meta(out, name, m, {"role": role, "rows": rows, "inputs": sizes[0], "outputs": sizes[-1], "sizes": sizes,
+                              "activation": activation, "seed": seed, "computed_by": "numpy float64"})
 
 
 def write_int8_case(out: Path, name: str, sizes: list, seed: int, rows: int = 32) -> None:
@@ -62,8 +72,8 @@ def write_int8_case(out: Path, name: str, sizes: list, seed: int, rows: int = 32
     lmmfile.write(out / f"{name}.lmm", m)
     inputs.tofile(out / f"{name}.in.f32")
     outputs.tofile(out / f"{name}.out.f32")
-    (out / f"{name}.json").write_text(json.dumps({"role": "decompressor", "rows": rows, "inputs": sizes[0],
-                                                  "outputs": sizes[-1], "computed_by": "numpy int8 emulation"}))
+    write_meta(out, name, m, {"role": "decompressor", "rows": rows, "inputs": sizes[0], "outputs": sizes[-1],
+                              "computed_by": "numpy int8 emulation"})
 
 
 INT8_CASES = {"int8_decompressor_59_512_338": [59, 512, 338], "int8_odd_30_37_19_68": [30, 37, 19, 68]}
@@ -88,4 +98,11 @@ def write_all(out) -> list:
         meta = json.loads((out / f"{name}.json").read_text())
         lines.append(f"{name} {meta['role']} {meta['rows']} {meta['inputs']} {meta['outputs']}")
     (out / "index.txt").write_text("\n".join(lines) + "\n")
+    # One line per layout segment, for C++ tests that read them: case x|y name offset size
+    segs = []
+    for name in names + ["pose_fk"]:
+        meta = json.loads((out / f"{name}.json").read_text())
+        segs += [f"{name} {axis} {g['name']} {g['offset']} {g['size']}"
+                 for axis in ("x", "y") for g in meta[f"{axis}_layout"]]
+    (out / "layouts.txt").write_text("\n".join(segs) + "\n")
     return names

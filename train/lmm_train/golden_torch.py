@@ -3,12 +3,11 @@ steps in PyTorch and written by the real exporter, with PyTorch's outputs; and p
 with the trainer's forward kinematics. The C++ tests must reproduce both."""
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
 
-from . import lmmfile, quat, testmodel
+from . import golden, layouts, lmmfile, quat, testmodel
 from .database import pose_fk
 
 
@@ -17,8 +16,8 @@ def _torch_decompressor(out: Path, rows: int = 24) -> str:
     from . import export, nets
     torch.manual_seed(7)
     joints, latent, hidden = 5, 4, [24, 20]
-    x_size, y_size = 27, 15 * (joints - 1) + 8
-    comp = nets.compressor(y_size + 15 * (joints - 1), latent, [16])
+    x_size, y_size = layouts.feature_layout().size, layouts.pose_layout(joints).size
+    comp = nets.compressor(y_size + layouts.character_layout(joints).size, latent, [16])
     dec = nets.decompressor(x_size, latent, y_size, hidden)
     opt = torch.optim.AdamW(dec.parameters(), lr=1e-2)
     g = torch.Generator().manual_seed(3)
@@ -29,9 +28,12 @@ def _torch_decompressor(out: Path, rows: int = 24) -> str:
         loss.backward()
         opt.step()
     rng = np.random.default_rng(11)
-    norm = {"x_mean": rng.normal(0, 0.3, x_size).astype(np.float32), "x_std": rng.uniform(0.2, 2, x_size).astype(np.float32),
-            "y_mean": rng.normal(0, 0.3, y_size).astype(np.float32), "y_std": rng.uniform(0.2, 2, y_size).astype(np.float32),
-            "q_mean": np.zeros(60, np.float32), "q_std": np.ones(60, np.float32)}
+    q_size = layouts.character_layout(joints).size
+    norm = {"x_mean": rng.normal(0, 0.3, x_size).astype(np.float32),
+            "x_std": rng.uniform(0.2, 2, x_size).astype(np.float32),
+            "y_mean": rng.normal(0, 0.3, y_size).astype(np.float32),
+            "y_std": rng.uniform(0.2, 2, y_size).astype(np.float32),
+            "q_mean": np.zeros(q_size, np.float32), "q_std": np.ones(q_size, np.float32)}
     ck = {"norm": norm, "config": {"decompressor_hidden": hidden, "compressor_hidden": [16]},
           "decompressor": dec.state_dict(), "compressor": comp.state_dict()}
     decompressor = export.networks_from_checkpoint(ck, latent)["decompressor"]
@@ -49,8 +51,8 @@ def _torch_decompressor(out: Path, rows: int = 24) -> str:
     y.tofile(out / f"{name}.out.f32")
     yn.astype(np.float32).tofile(out / f"{name}.outnorm.f32")
     norm["y_std"].tofile(out / f"{name}.ystd.f32")
-    (out / f"{name}.json").write_text(json.dumps({"role": "decompressor", "rows": rows, "inputs": x_size + latent,
-                                                  "outputs": y_size, "computed_by": f"torch {torch.__version__}"}))
+    golden.write_meta(out, name, m, {"role": "decompressor", "rows": rows, "inputs": x_size + latent,
+                                     "outputs": y_size, "computed_by": f"torch {torch.__version__}"})
     return name
 
 
@@ -61,16 +63,19 @@ def _pose_fk(out: Path, rows: int = 16) -> None:
     m = testmodel.random_model(joints=joints, z_size=3, hidden=(8,), seed=9)
     s = joints - 1
     q = quat.normalize(rng.normal(size=(rows, s, 4)))
-    parts = [rng.normal(0, 0.2, (rows, s * 3)), quat.to_xform_xy(q).reshape(rows, -1) * rng.uniform(0.8, 1.2, (rows, 1)),
-             rng.normal(size=(rows, s * 3)), rng.normal(size=(rows, s * 3)), rng.normal(size=(rows, 3)),
-             rng.normal(size=(rows, 3)), rng.uniform(0, 1, (rows, 2))]
-    y = np.concatenate(parts, axis=1).astype(np.float32)
+    # Drawn in this order (the golden files depend on it); rotations scaled off unit length.
+    parts = {"local_position": rng.normal(0, 0.2, (rows, s, 3)),
+             layouts.ROTATION: (quat.to_xform_xy(q) * rng.uniform(0.8, 1.2, (rows, 1, 1, 1))).reshape(rows, s, -1),
+             "local_velocity": rng.normal(size=(rows, s, 3)), "local_angular_velocity": rng.normal(size=(rows, s, 3)),
+             "root_velocity": rng.normal(size=(rows, 3)), "root_angular_velocity": rng.normal(size=(rows, 3)),
+             "contacts": rng.uniform(0, 1, (rows, 2))}
+    y = layouts.pack(parts, layouts.pose_layout(joints)).astype(np.float32)
     grot, gpos = pose_fk(y.astype(np.float64), m.skeleton.parents)
     lmmfile.write(out / "pose_fk.lmm", m)
     y.tofile(out / "pose_fk.y.f32")
     gpos.astype(np.float32).tofile(out / "pose_fk.gpos.f32")
     quat.abs(grot).astype(np.float32).tofile(out / "pose_fk.grot.f32")
-    (out / "pose_fk.json").write_text(json.dumps({"rows": rows, "joints": joints}))
+    golden.write_meta(out, "pose_fk", m, {"rows": rows, "joints": joints})
 
 
 def write_all(out) -> list:

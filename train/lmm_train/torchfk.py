@@ -35,22 +35,24 @@ class PoseFK:
             js = np.nonzero(depth == d)[0]
             self.levels.append((torch.as_tensor(js), torch.as_tensor(self.parents[js])))
         self.joints = J
-
-    def split(self, y: torch.Tensor) -> dict:
-        return layouts.split_pose(y, self.joints)
+        self.layout = layouts.pose_layout(J)
+        self.q_layout = layouts.character_layout(J)
 
     def __call__(self, y: torch.Tensor) -> dict:
-        """Character space (the simulation bone at the origin, moving with rvel/rang): per joint
-        1..J-1 positions [.., J-1, 3], rotations [.., J-1, 3, 3], velocities and angular velocities."""
-        p = self.split(y)
+        """Character space (the simulation bone at the origin, moving with its root velocities):
+        per joint 1..J-1 positions [.., J-1, 3], rotations [.., J-1, 3, 3], velocities and angular
+        velocities."""
+        L = self.layout
         lead = y.shape[:-1]
-        lrot = xform_from_xy(p["txy"])
+        lrot = xform_from_xy(layouts.rotations(y, L))
         eye = torch.eye(3, dtype=y.dtype).expand(lead + (1, 3, 3))
         zero = torch.zeros(lead + (1, 3), dtype=y.dtype)
         lrot = torch.cat([eye, lrot], dim=-3)
-        lpos = torch.cat([zero, p["pos"]], dim=-2)
-        lvel = torch.cat([p["rvel"].unsqueeze(-2), p["vel"]], dim=-2)
-        lang = torch.cat([p["rang"].unsqueeze(-2), p["ang"]], dim=-2)
+        lpos = torch.cat([zero, layouts.segment(y, L, "local_position")], dim=-2)
+        lvel = torch.cat([layouts.segment(y, L, "root_velocity").unsqueeze(-2),
+                          layouts.segment(y, L, "local_velocity")], dim=-2)
+        lang = torch.cat([layouts.segment(y, L, "root_angular_velocity").unsqueeze(-2),
+                          layouts.segment(y, L, "local_angular_velocity")], dim=-2)
         R = lrot.clone()
         P = lpos.clone()
         V = lvel.clone()
@@ -69,9 +71,10 @@ class PoseFK:
         return {"pos": P[..., 1:, :], "rot": R[..., 1:, :, :], "vel": V[..., 1:, :], "ang": W[..., 1:, :]}
 
     def character_vector(self, y: torch.Tensor) -> torch.Tensor:
-        """q: the character-space pose the Compressor sees besides y: positions, rotation 2-column
-        matrices, velocities, angular velocities of joints 1..J-1."""
+        """q (layouts.character_layout): the character-space pose the Compressor sees besides y:
+        positions, rotation 2-column matrices, velocities, angular velocities of joints 1..J-1."""
         g = self(y)
-        lead = y.shape[:-1]
-        return torch.cat([g["pos"].reshape(lead + (-1,)), g["rot"][..., :2].reshape(lead + (-1,)),
-                          g["vel"].reshape(lead + (-1,)), g["ang"].reshape(lead + (-1,))], dim=-1)
+        rot_xy = g["rot"][..., :2]
+        return layouts.pack({"character_position": g["pos"],
+                             "character_rotation_xform_xy": rot_xy.reshape(tuple(rot_xy.shape[:-2]) + (-1,)),
+                             "character_velocity": g["vel"], "character_angular_velocity": g["ang"]}, self.q_layout)
