@@ -4,7 +4,7 @@ import json
 import numpy as np
 import pytest
 
-from lmm_train import evaluate, lmmfile, testmodel
+from lmm_train import arith, evaluate, lmmfile, testmodel
 
 CLIPS = [("walk", 0, 40), ("run", 40, 75), ("idle", 75, 90)]
 
@@ -109,7 +109,7 @@ def test_eval_matches_numpy(model, tmp_path, run_lmm):
     r = run_lmm("eval", path, tmp_path / "in.f32", tmp_path / "out.f32")
     assert r.stderr.strip() == f"eval: 37 rows -> {tmp_path / 'out.f32'}"
     got = np.fromfile(tmp_path / "out.f32", "<f4").reshape(37, -1)
-    want = testmodel.numpy_evaluate(net, rows)
+    want = arith.forward(net, rows, "float64")
     np.testing.assert_allclose(got, want, rtol=1e-4, atol=1e-4)
     assert not list(tmp_path.glob("out.f32.tmp*"))
 

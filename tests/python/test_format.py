@@ -4,7 +4,7 @@ import json
 import numpy as np
 import pytest
 
-from lmm_train import lmmfile, testmodel
+from lmm_train import arith, lmmfile, testmodel
 
 
 def test_info_json_reports_what_python_wrote(tmp_path, run_lmm):
@@ -95,7 +95,6 @@ def test_write_is_atomic(tmp_path, monkeypatch):
 
 
 def test_an_output_std_of_zero_is_the_mean_an_input_std_of_zero_is_refused(tmp_path, run_lmm):
-    from lmm_train import evaluate
     m = testmodel.random_model(joints=4, z_size=3, hidden=(8,), frames=4, seed=1)
     net = m.networks[0]
     net.output_std[[0, 5]] = 0.0
@@ -107,7 +106,7 @@ def test_an_output_std_of_zero_is_the_mean_an_input_std_of_zero_is_refused(tmp_p
     run_lmm("eval", ok, tmp_path / "in.f32", tmp_path / "out.f32")
     out = np.fromfile(tmp_path / "out.f32", np.float32).reshape(6, -1)
     np.testing.assert_array_equal(out[:, [0, 5]], np.broadcast_to(net.output_mean[[0, 5]], (6, 2)))
-    np.testing.assert_allclose(out, evaluate.evaluate_network(lmmfile.read(ok).networks[0], inputs), atol=1e-5)
+    np.testing.assert_allclose(out, arith.evaluate(lmmfile.read(ok).networks[0], inputs), atol=1e-5)
     net.output_std[0], net.input_std[2] = 1.0, 0.0
     bad = tmp_path / "zero_in.lmm"
     lmmfile.write(bad, m)

@@ -5,14 +5,14 @@ import json
 import numpy as np
 import pytest
 
-from lmm_train import evaluate, lmmfile, quantise, testmodel
+from lmm_train import arith, evaluate, lmmfile, quantise, testmodel
 
 
 def test_weight_quantisation_scale_choice_and_zero_channels():
     rng = np.random.default_rng(0)
     w = rng.normal(size=(6, 40)).astype(np.float32)
     w[2] = 0.0
-    q, s = quantise.quantise_weights(w)
+    q, s = arith.quantise_weights(w)
     assert q.dtype == np.int8 and np.abs(q).max() == 127 and q.min() >= -127
     np.testing.assert_allclose(s[[0, 1, 3]], np.abs(w[[0, 1, 3]]).max(axis=1) / 127, rtol=1e-6)
     assert s[2] == 1.0 and np.all(q[2] == 0)
@@ -49,8 +49,8 @@ def test_ptq_emulation_is_close_to_float_and_matches_the_runtime(tmp_path, run_l
     inputs = np.concatenate([m.database.x.data, m.database.z.data], axis=1)
     q = quantise.quantise_network(net, inputs)
     assert [l.input_quant.qmin for l in q.layers] == [-127, 0]
-    y_float = evaluate.evaluate_network(net, inputs)
-    y_int8 = quantise.emulate_network(q, inputs)
+    y_float = arith.evaluate(net, inputs)
+    y_int8 = arith.forward(q, inputs, "int8")
     rel = np.abs(y_int8 - y_float).mean() / np.abs(y_float).mean()
     assert rel < 0.05
     # The runtime computes the same bits: compare both against y stored as the "raw" database.
@@ -65,10 +65,10 @@ def test_float_first_layer_and_bias_correction(tmp_path, run_lmm):
     m = testmodel.random_model(joints=23, z_size=32, hidden=(512,), frames=400, seed=4, with_y=True)
     net = m.network("decompressor")
     inputs = np.concatenate([m.database.x.data, m.database.z.data], axis=1)
-    y_float = evaluate.evaluate_network(net, inputs)
+    y_float = arith.evaluate(net, inputs)
 
     def error(q):
-        return np.abs(quantise.emulate_network(q, inputs) - y_float).mean()
+        return np.abs(arith.forward(q, inputs, "int8") - y_float).mean()
 
     plain = quantise.quantise_network(net, inputs, bias_correction=False)
     corrected = quantise.quantise_network(net, inputs)
@@ -80,7 +80,7 @@ def test_float_first_layer_and_bias_correction(tmp_path, run_lmm):
     # The runtime agrees up to the float layer's rounding, which may move a next-layer input by one
     # step (here 1 of 204,800, in one frame: each kernel path sums in its own order).
     m8 = lmmfile.ModelFile(**{**m.__dict__, "networks": [mixed]})
-    m8.database.y = lmmfile.Tensor(quantise.emulate_network(mixed, inputs))
+    m8.database.y = lmmfile.Tensor(arith.forward(mixed, inputs, "int8"))
     lmmfile.write(tmp_path / "m8.lmm", m8)
     out = json.loads(run_lmm("compare", tmp_path / "m8.lmm", tmp_path / "m8.lmm", "--json").stdout)
     assert out["weights_dtype"] == "float32+int8"

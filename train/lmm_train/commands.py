@@ -78,7 +78,6 @@ def cmd_fit(args) -> int:
 
 
 def cmd_finetune(args) -> int:
-    import torch
     from . import fit, quantise
     from .database import Database
     db = Database.load(args.database)
@@ -88,17 +87,16 @@ def cmd_finetune(args) -> int:
     cfg = fit.FitConfig(**{**ck["config"], "iterations": args.iterations, "lr": args.lr, "checkpoint_every": 10 ** 9})
     trainer = fit.Trainer(db, cfg, Path(args.out), log=_log)
     trainer.resume(ck_path)
-    qat = quantise.QAT(trainer, percentile=args.calibration, x_dtype=args.x_dtype, z_dtype=args.z_dtype,
-                       float_first=not args.all_int8)
-    trainer.optimizer = torch.optim.AdamW(trainer.decompressor.parameters(), lr=args.lr, amsgrad=True,
-                                          weight_decay=cfg.weight_decay)
-    trainer.scheduler = torch.optim.lr_scheduler.ExponentialLR(trainer.optimizer, gamma=cfg.lr_decay)
-    trainer.iteration, trainer.elapsed = 0, 0.0
+    opts = quantise.QuantOptions(x_dtype=args.x_dtype, z_dtype=args.z_dtype, calibration=args.calibration,
+                                 float_first=not args.all_int8)
+    qat = quantise.QAT(trainer, opts)
+    trainer.use_fake_quant(qat)
+    trainer.restart(trainer.decompressor.parameters(), args.lr)
     _log(f"finetune: quantisation-aware, activation scales {['%.4g' % s for s in qat.scales]}, "
          f"x {args.x_dtype}, z {args.z_dtype}")
     result = trainer.run()
     np.save(Path(args.out) / "latent.npy", qat.z)
-    fit.write_summary(args.out, {**result, "qat": trainer.qat_state, "from": str(ck_path)})
+    fit.write_summary(args.out, {**result, "qat": qat.state, "from": str(ck_path)})
     _log(f"finetune: {result['iterations']} iterations in {result['seconds'] / 60:.1f} min -> {args.out}/checkpoint.pt")
     return 0
 
@@ -127,14 +125,15 @@ def cmd_export(args) -> int:
     meta = {"seed": ck["config"]["seed"], "iterations": ck["iteration"], "database": Path(args.database).name,
             "fps": db.fps, "units": db.info.get("units", ""), "mirrored": db.info.get("mirrored", "")}
     x_t, z_t = None, None
+    from . import quantise
+    opts = quantise.QuantOptions(int8=args.int8, x_dtype=args.x_dtype, z_dtype=args.z_dtype,
+                                 calibration=args.calibration, float_first=not args.all_int8, qat=ck.get("qat"))
     if args.compact:
-        args.int8, args.x_dtype, args.z_dtype = True, "i8", "i8"
-    if ck.get("qat"):
-        args.qat_state = ck["qat"]
-        args.int8 = True  # a quantisation-aware fit only makes sense quantised
-    if args.x_dtype != "f32" or args.z_dtype != "f32" or args.int8:
-        from . import quantise
-        networks, x_t, z_t, notes = quantise.export_options(networks, db, z, args)
+        opts.int8, opts.x_dtype, opts.z_dtype = True, "i8", "i8"
+    if opts.qat:
+        opts.int8 = True  # a quantisation-aware fit only makes sense quantised
+    if opts.x_dtype != "f32" or opts.z_dtype != "f32" or opts.int8:
+        networks, x_t, z_t, notes = quantise.export_options(networks, db, z, opts)
         meta.update(notes)
     out = Path(args.out)
     n1 = lmmfile.write(out / "model.lmm", export.model_file(db, networks, z, meta, x_t, z_t))
@@ -225,7 +224,7 @@ def cmd_plot(args) -> int:
 
 
 def cmd_bvh(args) -> int:
-    from . import bvhexport, evaluate, lmmfile
+    from . import arith, bvhexport, lmmfile
     model = lmmfile.read(args.model)
     db = model.database
     if db is None or not db.clips:
@@ -242,7 +241,7 @@ def cmd_bvh(args) -> int:
         y = raw.database.y.dequantised()[a:b]
     else:
         net = model.network("decompressor")
-        y = evaluate.evaluate_network(net, np.concatenate([db.x.dequantised()[a:b], db.z.dequantised()[a:b]], 1))
+        y = arith.evaluate(net, np.concatenate([db.x.dequantised()[a:b], db.z.dequantised()[a:b]], 1))
     bvhexport.write(args.out, model.skeleton, y)
     _log(f"bvh: clip {args.clip} '{name}' frames [{a - start}, {b - start}) -> {args.out}")
     return 0

@@ -5,30 +5,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import layouts, lmmfile, quat
+from . import arith, layouts, lmmfile, quat
 from .database import pose_fk
 from .errors import UserError
 
 
 DTYPE_NAMES = {"f32": "float32", "f16": "float16", "i8": "int8", "i4": "int4"}  # as lmm::dtype_name
-
-
-def evaluate_network(net: lmmfile.Network, inputs: np.ndarray, chunk: int = 4096) -> np.ndarray:
-    """Float network, float32 like the runtime (int8 networks: see quantise.emulate)."""
-    if any(l.weight.dtype != "f32" for l in net.layers):
-        from . import quantise
-        return quantise.emulate_network(net, inputs)
-    out = []
-    for i in range(0, len(inputs), chunk):
-        v = (inputs[i:i + chunk].astype(np.float32) - net.input_mean) / net.input_std
-        for layer in net.layers:
-            v = v @ layer.weight.data.T + layer.bias
-            if layer.activation == "relu":
-                v = np.maximum(v, 0.0)
-            elif layer.activation == "elu":
-                v = np.where(v > 0.0, v, np.expm1(np.minimum(v, 0.0)))
-        out.append(v * net.output_std + net.output_mean)
-    return np.concatenate(out).astype(np.float32)
 
 
 def decompress_all(model: lmmfile.ModelFile) -> np.ndarray:
@@ -39,7 +21,7 @@ def decompress_all(model: lmmfile.ModelFile) -> np.ndarray:
     if db is None or db.x is None or db.z is None:
         raise UserError("the model has no compressed database (x and z)")
     inputs = np.concatenate([db.x.dequantised(), db.z.dequantised()], axis=1)
-    return evaluate_network(net, inputs)
+    return arith.evaluate(net, inputs)
 
 
 def pose_errors(y_pred: np.ndarray, y_true: np.ndarray, parents, chunk: int = 8192) -> tuple:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import layouts, lmmfile
+from . import layouts, lmmfile, nets
 from .database import Database
 
 
@@ -29,8 +29,8 @@ def _dense_layers(state: dict, prefix: str, count: int, hidden_activation: str) 
 def networks_from_checkpoint(ck: dict, latent: int) -> dict:
     norm = ck["norm"]
     cfg = ck["config"]
-    dec = _dense_layers(ck["decompressor"], "", len(cfg["decompressor_hidden"]) + 1, "relu")
-    comp = _dense_layers(ck["compressor"], "", len(cfg["compressor_hidden"]) + 1, "elu")
+    dec = _dense_layers(ck["decompressor"], "", len(cfg["decompressor_hidden"]) + 1, nets.DECOMPRESSOR_ACTIVATION)
+    comp = _dense_layers(ck["compressor"], "", len(cfg["compressor_hidden"]) + 1, nets.COMPRESSOR_ACTIVATION)
     decompressor = lmmfile.Network(
         role="decompressor", layers=dec,
         input_mean=np.concatenate([norm["x_mean"], np.zeros(latent, np.float32)]),
@@ -44,7 +44,8 @@ def networks_from_checkpoint(ck: dict, latent: int) -> dict:
     return {"decompressor": decompressor, "compressor": compressor}
 
 
-def model_file(db: Database, networks: list, z: np.ndarray, metadata: dict, x_tensor=None, z_tensor=None) -> lmmfile.ModelFile:
+def model_file(db: Database, networks: list, z: np.ndarray, metadata: dict, x_tensor=None,
+               z_tensor=None) -> lmmfile.ModelFile:
     return lmmfile.ModelFile(
         skeleton=skeleton_of(db), x_layout=layouts.feature_layout(), y_layout=layouts.pose_layout(db.joints),
         z_size=int(z.shape[1]), networks=networks,

@@ -163,8 +163,7 @@ class Trainer:
         self.elapsed = 0.0
         t = lambda k: torch.as_tensor(self.norm[k])
         self.t_norm = {k: t(k) for k in self.norm}
-        self.decompress_fn = None  # QAT replaces the decompressor's forward (quantise.QAT)
-        self.latent_fn = None      # and may fake-quantise z as the database will store it
+        self.fake_quant = None  # use_fake_quant
         self.weights = dict(WEIGHTS)
         self.weights["contacts"] = cfg.contact_weight
         if not cfg.fk_loss:
@@ -178,7 +177,22 @@ class Trainer:
                 "optimizer": self.optimizer.state_dict(), "scheduler": self.scheduler.state_dict(),
                 "rng": self.rng.bit_generator.state, "torch_rng": self.torch.get_rng_state(),
                 "norm": self.norm, "names": self.db.names, "parents": np.asarray(self.db.parents).tolist(),
-                "qat": getattr(self, "qat_state", None), "hard_p": self.hard_p}
+                "qat": self.fake_quant.state if self.fake_quant else None, "hard_p": self.hard_p}
+
+    def use_fake_quant(self, fake_quant) -> None:
+        """Train through `fake_quant` (quantise.QAT): its decompress(v) in place of the float
+        decompressor's forward, its latent(z) on the latents, its features (the stored x, or None)
+        as X; checkpoints keep its state."""
+        self.fake_quant = fake_quant
+        if fake_quant.features is not None:
+            self.X = fake_quant.features
+
+    def restart(self, parameters, lr: float) -> None:
+        """A new optimiser over `parameters` at `lr`, with the schedule and the iteration count
+        from zero (fine-tuning a resumed fit)."""
+        self.optimizer = self.torch.optim.AdamW(parameters, lr=lr, amsgrad=True, weight_decay=self.cfg.weight_decay)
+        self.scheduler = self.torch.optim.lr_scheduler.ExponentialLR(self.optimizer, gamma=self.cfg.lr_decay)
+        self.iteration, self.elapsed = 0, 0.0
 
     def save_checkpoint(self, path: Path | None = None) -> Path:
         path = path or self.out / "checkpoint.pt"
@@ -220,8 +234,8 @@ class Trainer:
         flat = torch.as_tensor(idx.reshape(-1))
         Yg, Qg, Xg = self.Y[flat], self.Q[flat], self.X[flat]
         Z = self.encode(Yg, Qg)
-        Zd = self.latent_fn(Z) if self.latent_fn else Z
-        Yt = self.decode(Xg, Zd, self.decompress_fn or self.decompressor)
+        fq = self.fake_quant
+        Yt = self.decode(Xg, fq.latent(Z) if fq else Z, fq.decompress if fq else None)
         dt = self.db.fps
         L = {}
 

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import layouts, lmmfile, testmodel
+from . import arith, layouts, lmmfile, testmodel
 
 # name: (role, layer sizes, hidden activation)
 FLOAT_CASES = {
@@ -50,7 +50,7 @@ def write_float_case(out: Path, name: str, role: str, sizes: list, activation: s
     rng = np.random.default_rng(seed + 1000)
     net = m.networks[0]
     inputs = (net.input_mean + net.input_std * rng.normal(size=(rows, sizes[0]))).astype(np.float32)
-    outputs = testmodel.numpy_evaluate(net, inputs).astype(np.float32)
+    outputs = arith.forward(net, inputs, "float64").astype(np.float32)
     lmmfile.write(out / f"{name}.lmm", m)
     inputs.tofile(out / f"{name}.in.f32")
     outputs.tofile(out / f"{name}.out.f32")
@@ -68,7 +68,7 @@ def write_int8_case(out: Path, name: str, sizes: list, seed: int, rows: int = 32
     m.networks = [quantise.quantise_network(net, calib)]
     inputs = (net.input_mean + net.input_std * rng.normal(size=(rows, sizes[0]))).astype(np.float32)
     inputs[:4] *= 40.0  # far out of range: exercises the clamps
-    outputs = quantise.emulate_network(m.networks[0], inputs)
+    outputs = arith.forward(m.networks[0], inputs, "int8")
     lmmfile.write(out / f"{name}.lmm", m)
     inputs.tofile(out / f"{name}.in.f32")
     outputs.tofile(out / f"{name}.out.f32")

@@ -15,7 +15,7 @@ from typing import Optional
 import flatbuffers
 import numpy as np
 
-from . import fbs
+from . import arith, fbs
 
 FORMAT_VERSION = 1
 IDENTIFIER = b"LMM1"
@@ -33,7 +33,7 @@ SCALE_AXES = {"row": 0, "col": 1}
 @dataclass
 class Tensor:
     """A row-major matrix. For quantised dtypes `data` holds the integers (int8, or int4 values
-    in [-8, 7] that are packed on write) and value = offset + scale * q."""
+    in [arith.INT4_MIN, arith.INT4_MAX] that are packed on write) and value = offset + scale * q."""
     data: np.ndarray
     dtype: str = "f32"
     scales: Optional[np.ndarray] = None
@@ -53,11 +53,7 @@ class Tensor:
             return self.data.astype(np.float32)
         if self.dtype == "f16":
             return self.data.astype(np.float16).astype(np.float32)
-        q = self.data.astype(np.float32)
-        axis_shape = (-1, 1) if self.scale_axis == "row" else (1, -1)
-        scales = self.scales.astype(np.float32).reshape(axis_shape)
-        offsets = 0.0 if self.offsets is None else self.offsets.astype(np.float32).reshape(axis_shape)
-        return (offsets + scales * q).astype(np.float32)
+        return arith.dequantise(self.data, self.scales, self.offsets, self.scale_axis)
 
     def stored_bytes(self) -> int:
         per = {"f32": 4.0, "f16": 2.0, "i8": 1.0}
@@ -188,8 +184,8 @@ def _aligned_vector(b: flatbuffers.Builder, array: np.ndarray, dtype: str) -> in
 
 def _pack_int4(q: np.ndarray) -> np.ndarray:
     q = q.astype(np.int16)
-    if q.min(initial=0) < -8 or q.max(initial=0) > 7:
-        raise ValueError("int4 values must be in [-8, 7]")
+    if q.min(initial=0) < arith.INT4_MIN or q.max(initial=0) > arith.INT4_MAX:
+        raise ValueError(f"int4 values must be in [{arith.INT4_MIN}, {arith.INT4_MAX}]")
     rows, cols = q.shape
     padded = np.zeros((rows, cols + (cols & 1)), np.int16)
     padded[:, :cols] = q
@@ -419,7 +415,7 @@ def _unpack_int4(packed: np.ndarray, rows: int, cols: int) -> np.ndarray:
     out = np.empty((rows, ((cols + 1) // 2) * 2), np.int8)
     out[:, 0::2] = lo
     out[:, 1::2] = hi
-    out = np.where(out >= 8, out - 16, out).astype(np.int8)
+    out = np.where(out > arith.INT4_MAX, out - 16, out).astype(np.int8)  # sign-extend the nibble
     return out[:, :cols]
 
 

@@ -5,6 +5,16 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+# The hidden layers' activation of each network (the output layer has none); export writes them
+# into the .lmm file, and the file's layers say which to apply from then on.
+COMPRESSOR_ACTIVATION = "elu"
+DECOMPRESSOR_ACTIVATION = "relu"
+ACTIVATIONS = {"relu": torch.relu, "elu": nn.functional.elu}
+
+
+def activate(x: torch.Tensor, activation: str) -> torch.Tensor:
+    return ACTIVATIONS[activation](x)
+
 
 class MLP(nn.Module):
     def __init__(self, sizes: list, activation: str):
@@ -17,13 +27,13 @@ class MLP(nn.Module):
         for i, layer in enumerate(self.layers):
             x = layer(x)
             if i + 1 < len(self.layers):
-                x = torch.relu(x) if self.activation == "relu" else nn.functional.elu(x)
+                x = activate(x, self.activation)
         return x
 
 
 def compressor(inputs: int, latent: int, hidden: list) -> MLP:
-    return MLP([inputs, *hidden, latent], "elu")
+    return MLP([inputs, *hidden, latent], COMPRESSOR_ACTIVATION)
 
 
 def decompressor(features: int, latent: int, outputs: int, hidden: list) -> MLP:
-    return MLP([features + latent, *hidden, outputs], "relu")
+    return MLP([features + latent, *hidden, outputs], DECOMPRESSOR_ACTIVATION)

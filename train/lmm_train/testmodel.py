@@ -50,15 +50,3 @@ def random_model(joints: int = 23, z_size: int = 32, hidden: tuple = (512,), fra
     return ModelFile(skeleton=random_skeleton(joints, rng), x_layout=x_layout, y_layout=y_layout, z_size=z_size,
                      networks=[net], database=db, producer=f"lmm_train.testmodel seed={seed}",
                      metadata={"seed": str(seed), "kind": "random"})
-
-
-def numpy_evaluate(net: Network, inputs: np.ndarray) -> np.ndarray:
-    """float64 evaluation of a float network, the way torch.nn.Linear computes it."""
-    v = (inputs.astype(np.float64) - net.input_mean) / net.input_std
-    for layer in net.layers:
-        v = v @ layer.weight.data.astype(np.float64).T + layer.bias
-        if layer.activation == "relu":
-            v = np.maximum(v, 0.0)
-        elif layer.activation == "elu":
-            v = np.where(v > 0.0, v, np.expm1(v))
-    return v * net.output_std + net.output_mean
