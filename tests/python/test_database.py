@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from lmm_train import data, database, layouts, quat, skeleton
+from lmm_train import data, database, layouts, mirror, posefk, quat, skeleton
 from lmm_train.errors import UserError
 
 import synth
@@ -50,7 +50,7 @@ def test_pose_vector_layout_and_fk(tmp_path):
     db = build([p], target_fps=None)
     assert db.names[0] == "Simulation" and db.y.shape[1] == layouts.pose_layout(db.joints).size
     # FK of y reproduces the source skeleton's bone lengths (in metres).
-    _, gpos = database.pose_fk(db.y.astype(np.float64), db.parents)
+    _, gpos = posefk.pose_fk(db.y.astype(np.float64), db.parents)
     j, k = db.names.index("LeftLeg"), db.names.index("LeftFoot")
     np.testing.assert_allclose(np.linalg.norm(gpos[:, k] - gpos[:, j], axis=-1), 0.42, atol=1e-5)
     # Rotations in y are valid 2-column matrices.
@@ -60,13 +60,14 @@ def test_pose_vector_layout_and_fk(tmp_path):
 
 
 def test_mirroring_twice_is_identity():
-    b = pytest.importorskip("lmm_train.bvh").load(data.data_dir() / "bandai-namco/dataset-2_walk_normal_001.bvh", max_frames=60)
+    b = pytest.importorskip("lmm_train.bvh").load(data.data_dir() / "bandai-namco/dataset-2_walk_normal_001.bvh",
+                                                  max_frames=60)
     mm = skeleton.mirror_map(b.names, CFG)
     roles = skeleton.detect_roles(b.names, CFG, "x")
     assert b.names[mm[roles["left_foot"]]] == "Foot_R"
-    S = database.mirror_reflections(b.parents, mm, b.offsets, b.end_sites, np.array([0.0, 1.0, 0.0]), b.rotations)
-    r1, p1 = database.mirror_clip(b.rotations, b.positions, b.parents, mm, S)
-    r2, p2 = database.mirror_clip(r1, p1, b.parents, mm, S)
+    S = mirror.mirror_reflections(b.parents, mm, b.offsets, b.end_sites, np.array([0.0, 1.0, 0.0]), b.rotations)
+    r1, p1 = mirror.mirror_clip(b.rotations, b.positions, b.parents, mm, S)
+    r2, p2 = mirror.mirror_clip(r1, p1, b.parents, mm, S)
     np.testing.assert_allclose(quat.abs(r2), quat.abs(b.rotations), atol=1e-6)
     np.testing.assert_allclose(p2, b.positions, atol=1e-6)
     # and the mirror image is exact in position
@@ -77,7 +78,7 @@ def test_mirroring_twice_is_identity():
     # about the bones): mirrored left leg against original left leg, say.
     X0, X1 = quat.to_xform(b.rotations), quat.to_xform(r1)
     for j in range(2, len(b.names)):  # below joint_Root and Hips, whose rotations carry the heading
-        assert database._mean_angle(X1[:, j], X0[:, j]) < np.radians(60), b.names[j]
+        assert mirror.mean_angle(X1[:, j], X0[:, j]) < np.radians(60), b.names[j]
 
 
 def test_missing_joint_is_named(tmp_path):

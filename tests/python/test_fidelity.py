@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from lmm_train import bvh as bvhio
-from lmm_train import data, database, layouts, quat, skeleton
+from lmm_train import data, database, layouts, mirror, quat, simbone, skeleton
+from lmm_train.tpose import arm_chains, tpose_frames, tpose_trim
 
 CFG = skeleton.SkeletonConfig()
 
@@ -80,7 +81,7 @@ def test_facing_stays_defined_on_the_side_on_the_back_and_on_the_belly(axis):
     parents = np.array([-1, 0, 0])
     roles = {"hips": 0, "left_foot": 1, "right_foot": 2}
     offsets = np.array([[0, 0.9, 0], [0.1, 0, 0], [-0.1, 0, 0]])
-    f = database.facing(grot, gpos, offsets, parents, roles)
+    f = simbone.facing(grot, gpos, offsets, parents, roles)
     np.testing.assert_allclose(np.linalg.norm(f, axis=-1), 1.0, atol=1e-9)
     step = np.degrees(np.arccos(np.clip(np.sum(f[1:] * f[:-1], axis=-1), -1.0, 1.0)))
     assert step.max() < 5.0, f"the facing jumps {step.max():.1f} degrees in one frame"
@@ -102,8 +103,8 @@ def _full_take(path):
 def test_no_kept_frame_is_a_tpose_and_no_walking_is_trimmed():
     for path in lafan1_takes():
         b, roles, gpos = _full_take(path)
-        start, end = database.tpose_trim(gpos, b.parents, roles, b.fps)
-        tpose = database.tpose_frames(gpos, b.parents, roles, b.fps)
+        start, end = tpose_trim(gpos, b.parents, roles, b.fps)
+        tpose = tpose_frames(gpos, b.parents, roles, b.fps)
         assert not tpose[start:end].any(), f"{path.name}: frames {np.nonzero(tpose[start:end])[0][:5] + start} kept"
         # every LaFAN1 take opens with a held T-pose (multipleActions1_subject1/2 once kept theirs)
         assert tpose[:int(b.fps)].all() and start > 0, f"{path.name}: the opening T-pose is not trimmed"
@@ -112,7 +113,7 @@ def test_no_kept_frame_is_a_tpose_and_no_walking_is_trimmed():
         # hands hang less than half the arms' span apart; at most a quarter second of such
         # frames is trimmed at either end.
         lh, rh = roles["left_hand"], roles["right_hand"]
-        left, right, _ = database._arm_chains(b.parents, roles)
+        left, right, _ = arm_chains(b.parents, roles)
         span = sum(np.linalg.norm(b.offsets[j]) * 0.01 for j in left + right)
         down = np.linalg.norm(gpos[:, lh] - gpos[:, rh], axis=-1) < 0.5 * span
         quarter = int(round(0.25 * b.fps)) + 1
@@ -124,7 +125,7 @@ def test_arms_spread_in_action_are_not_a_tpose():
     # multipleActions1_subject2 spreads its arms to 0.79 of their span mid-take, moving.
     path = data.data_dir() / "lafan1" / "multipleActions1_subject2.bvh"
     b, roles, gpos = _full_take(path)
-    tpose = database.tpose_frames(gpos, b.parents, roles, b.fps)
+    tpose = tpose_frames(gpos, b.parents, roles, b.fps)
     mid = slice(int(10 * b.fps), len(gpos) - int(10 * b.fps))
     assert not tpose[mid].any()
 
@@ -177,8 +178,8 @@ def test_mirroring_through_the_database_build(name):
         # mirroring twice, with the reflections the build chose, gives the clip back
         sub = np.concatenate([[-1], ref["parents"][1:]])
         lrot, lpos = quat.ik(go_r[:, 1:], go_p[:, 1:], sub)
-        r1, p1 = database.mirror_clip(lrot, lpos, sub, mm, S)
-        r2, p2 = database.mirror_clip(r1, p1, sub, mm, S)
+        r1, p1 = mirror.mirror_clip(lrot, lpos, sub, mm, S)
+        r2, p2 = mirror.mirror_clip(r1, p1, sub, mm, S)
         np.testing.assert_allclose(quat.abs(r2), quat.abs(lrot), atol=1e-5)
         np.testing.assert_allclose(p2, lpos, atol=1e-5)
         # and the build's mirror is that mirror

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from . import arith, layouts, lmmfile, quat
-from .database import pose_fk
+from .posefk import pose_fk
 from .errors import UserError
 
 
@@ -67,7 +67,8 @@ def tail(pos: np.ndarray, clips: list, names: list, worst: int) -> dict:
     for f in order:
         c = int(clip_of[f])
         rows.append({"clip": clips[c][0] if c >= 0 else "", "frame": int(f - clips[c][1]) if c >= 0 else int(f),
-                     "database_frame": int(f), "joint": names[int(frame_joint[f]) + 1], "error_cm": float(frame_max[f])})
+                     "database_frame": int(f), "joint": names[int(frame_joint[f]) + 1],
+                     "error_cm": float(frame_max[f])})
     per_clip = [{"clip": n, "frames": int(e - s), "max_cm": float(pos[s:e].max()) if e > s else 0.0,
                  "p999_cm": float(np.percentile(pos[s:e], 99.9)) if e > s else 0.0} for n, s, e in clips]
     return {"worst_frames": rows, "per_clip": per_clip}

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from . import golden, layouts, lmmfile, quat, testmodel
-from .database import pose_fk
+from .posefk import pose_fk
 
 
 def _torch_decompressor(out: Path, rows: int = 24) -> str:

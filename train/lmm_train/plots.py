@@ -6,7 +6,7 @@ import csv
 
 import numpy as np
 
-from .database import pose_fk
+from .posefk import pose_fk
 
 
 def _plt():
@@ -56,7 +56,8 @@ def skeletons(y_true: np.ndarray, y_pred: np.ndarray, parents, frames: list, out
             ax = axes[row][col]
             for j, p in enumerate(parents):
                 if p >= 1:
-                    ax.plot([gp[p, 0], gp[j, 0]], [gp[p, 1], gp[j, 1]], color="tab:blue" if row == 0 else "tab:red", lw=2)
+                    ax.plot([gp[p, 0], gp[j, 0]], [gp[p, 1], gp[j, 1]],
+                            color="tab:blue" if row == 0 else "tab:red", lw=2)
             ax.scatter(gp[1:, 0], gp[1:, 1], s=6, color="k")
             ax.set_aspect("equal")
             ax.set_xlim(-1.0, 1.0)
