@@ -47,8 +47,134 @@ def _tokens(text: str):
             yield lineno, tok
 
 
-def load(path, max_frames: int | None = None) -> BVH:
-    path = str(path)
+@dataclass
+class _Hierarchy:
+    names: list = field(default_factory=list)
+    parents: list = field(default_factory=list)
+    offsets: list = field(default_factory=list)
+    channels: list = field(default_factory=list)
+    end_sites: dict = field(default_factory=dict)
+
+
+class _HierarchyParser:
+    """The HIERARCHY section, token by token: each keyword's handler reads its arguments and
+    returns how many tokens it used."""
+
+    def __init__(self, path: str, head: str):
+        self.path = path
+        self.toks = list(_tokens(head))
+        self.h = _Hierarchy()
+        self.stack = []       # joint indices of open braces; an End Site block is -2 - its owner
+        self.pending = None   # ("joint", name) or ("end", None) waiting for its "{"
+
+    def error(self, lineno, msg: str) -> BVHError:
+        return BVHError(f"{self.path}: line {lineno}: {msg}")
+
+    def need(self, i: int, n: int) -> None:
+        if i + n >= len(self.toks):
+            line = self.toks[-1][0] if self.toks else 1
+            raise BVHError(f"{self.path}: line {line}: unexpected end of HIERARCHY")
+
+    def parse(self) -> _Hierarchy:
+        handlers = {"HIERARCHY": lambda i, n: 1, "ROOT": self.joint, "JOINT": self.joint, "End": self.end_site,
+                    "{": self.open, "}": self.close, "OFFSET": self.offset, "CHANNELS": self.channels}
+        i = 0
+        while i < len(self.toks):
+            lineno, tok = self.toks[i]
+            if tok not in handlers:
+                raise self.error(lineno, f"unexpected '{tok}' in HIERARCHY")
+            i += handlers[tok](i, lineno)
+        self.check()
+        return self.h
+
+    def joint(self, i, lineno) -> int:
+        self.need(i, 1)
+        tok = self.toks[i][1]
+        if tok == "ROOT" and self.h.names:
+            raise self.error(lineno, "a second ROOT; one skeleton per file")
+        if tok == "JOINT" and not self.stack:
+            raise self.error(lineno, "JOINT outside of any joint's braces")
+        self.pending = ("joint", self.toks[i + 1][1])
+        return 2
+
+    def end_site(self, i, lineno) -> int:
+        self.need(i, 1)
+        if self.toks[i + 1][1] != "Site":
+            raise self.error(lineno, "expected 'End Site'")
+        self.pending = ("end", None)
+        return 2
+
+    def open(self, i, lineno) -> int:
+        h, stack = self.h, self.stack
+        if self.pending is None:
+            raise self.error(lineno, "'{' without a joint")
+        if self.pending[0] == "joint":
+            h.parents.append(stack[-1] if stack else -1)
+            h.names.append(self.pending[1])
+            h.offsets.append(None)
+            h.channels.append([])
+            stack.append(len(h.names) - 1)
+        else:
+            if not stack or stack[-1] < 0:
+                raise self.error(lineno, "End Site outside of a joint")
+            stack.append(-2 - stack[-1])  # encodes the owner joint
+        self.pending = None
+        return 1
+
+    def close(self, i, lineno) -> int:
+        if not self.stack:
+            raise self.error(lineno, "unbalanced '}'")
+        self.stack.pop()
+        return 1
+
+    def offset(self, i, lineno) -> int:
+        self.need(i, 3)
+        try:
+            v = [float(self.toks[i + k][1]) for k in (1, 2, 3)]
+        except ValueError:
+            raise self.error(lineno, "OFFSET needs three numbers") from None
+        if not all(math.isfinite(x) for x in v):
+            raise self.error(lineno, "OFFSET is not finite")
+        if not self.stack:
+            raise self.error(lineno, "OFFSET outside of a joint")
+        if self.stack[-1] <= -2:
+            self.h.end_sites[-2 - self.stack[-1]] = np.array(v)
+        else:
+            self.h.offsets[self.stack[-1]] = v
+        return 4
+
+    def channels(self, i, lineno) -> int:
+        self.need(i, 1)
+        if not self.stack or self.stack[-1] < 0:
+            raise self.error(lineno, "CHANNELS outside of a joint")
+        try:
+            n = int(self.toks[i + 1][1])
+        except ValueError:
+            raise self.error(lineno, "CHANNELS needs a count") from None
+        self.need(i, 1 + n)
+        chans = [self.toks[i + 2 + k][1] for k in range(n)]
+        bad = [c for c in chans if c not in _CHANNELS]
+        if bad or n not in (0, 3, 6) and not (0 < n <= 6):
+            raise self.error(lineno, f"CHANNELS {n}: unknown channel '{bad[0] if bad else n}'")
+        if sum(c.endswith("rotation") for c in chans) not in (0, 3):
+            raise self.error(lineno, f"joint '{self.h.names[self.stack[-1]]}' needs 0 or 3 rotation channels")
+        self.h.channels[self.stack[-1]] = chans
+        return 2 + n
+
+    def check(self) -> None:
+        h, path = self.h, self.path
+        if self.stack:
+            open_joint = h.names[self.stack[-1]] if self.stack[-1] >= 0 else '?'
+            raise BVHError(f"{path}: missing '}}': joint '{open_joint}' is never closed")
+        if not h.names:
+            raise BVHError(f"{path}: no joints in HIERARCHY")
+        for j, o in enumerate(h.offsets):
+            if o is None:
+                raise BVHError(f"{path}: joint '{h.names[j]}' has no OFFSET")
+
+
+def _sections(path: str) -> tuple:
+    """(HIERARCHY text, MOTION text) of a BVH file."""
     try:
         text = Path(path).read_text(errors="replace")
     except OSError as e:
@@ -58,100 +184,11 @@ def load(path, max_frames: int | None = None) -> BVH:
         raise BVHError(f"{path}: no MOTION section")
     if "HIERARCHY" not in head:
         raise BVHError(f"{path}: no HIERARCHY section")
+    return head, motion
 
-    names, parents, offsets, channels, end_sites = [], [], [], [], {}
-    stack = []          # joint indices of open braces; -2 marks an End Site block
-    pending = None      # ("joint", name) or ("end",) waiting for its "{"
-    toks = list(_tokens(head))
-    i = 0
 
-    def need(n):
-        if i + n >= len(toks):
-            raise BVHError(f"{path}: line {toks[-1][0] if toks else 1}: unexpected end of HIERARCHY")
-
-    while i < len(toks):
-        lineno, tok = toks[i]
-        if tok == "HIERARCHY":
-            i += 1
-        elif tok in ("ROOT", "JOINT"):
-            need(1)
-            if tok == "ROOT" and names:
-                raise BVHError(f"{path}: line {lineno}: a second ROOT; one skeleton per file")
-            if tok == "JOINT" and not stack:
-                raise BVHError(f"{path}: line {lineno}: JOINT outside of any joint's braces")
-            pending = ("joint", toks[i + 1][1], lineno)
-            i += 2
-        elif tok == "End":
-            need(1)
-            if toks[i + 1][1] != "Site":
-                raise BVHError(f"{path}: line {lineno}: expected 'End Site'")
-            pending = ("end", None, lineno)
-            i += 2
-        elif tok == "{":
-            if pending is None:
-                raise BVHError(f"{path}: line {lineno}: '{{' without a joint")
-            if pending[0] == "joint":
-                parents.append(stack[-1] if stack else -1)
-                names.append(pending[1])
-                offsets.append(None)
-                channels.append([])
-                stack.append(len(names) - 1)
-            else:
-                if not stack or stack[-1] < 0:
-                    raise BVHError(f"{path}: line {lineno}: End Site outside of a joint")
-                stack.append(-2 - stack[-1])  # encodes the owner joint
-            pending = None
-            i += 1
-        elif tok == "}":
-            if not stack:
-                raise BVHError(f"{path}: line {lineno}: unbalanced '}}'")
-            stack.pop()
-            i += 1
-        elif tok == "OFFSET":
-            need(3)
-            try:
-                v = [float(toks[i + k][1]) for k in (1, 2, 3)]
-            except ValueError:
-                raise BVHError(f"{path}: line {lineno}: OFFSET needs three numbers") from None
-            if not all(math.isfinite(x) for x in v):
-                raise BVHError(f"{path}: line {lineno}: OFFSET is not finite")
-            if not stack:
-                raise BVHError(f"{path}: line {lineno}: OFFSET outside of a joint")
-            if stack[-1] <= -2:
-                end_sites[-2 - stack[-1]] = np.array(v)
-            else:
-                offsets[stack[-1]] = v
-            i += 4
-        elif tok == "CHANNELS":
-            need(1)
-            if not stack or stack[-1] < 0:
-                raise BVHError(f"{path}: line {lineno}: CHANNELS outside of a joint")
-            try:
-                n = int(toks[i + 1][1])
-            except ValueError:
-                raise BVHError(f"{path}: line {lineno}: CHANNELS needs a count") from None
-            need(1 + n)
-            chans = [toks[i + 2 + k][1] for k in range(n)]
-            bad = [c for c in chans if c not in _CHANNELS]
-            if bad or n not in (0, 3, 6) and not (0 < n <= 6):
-                raise BVHError(f"{path}: line {lineno}: CHANNELS {n}: unknown channel '{bad[0] if bad else n}'")
-            if sum(c.endswith("rotation") for c in chans) not in (0, 3):
-                raise BVHError(f"{path}: line {lineno}: joint '{names[stack[-1]]}' needs 0 or 3 rotation channels")
-            channels[stack[-1]] = chans
-            i += 2 + n
-        else:
-            raise BVHError(f"{path}: line {lineno}: unexpected '{tok}' in HIERARCHY")
-    if stack:
-        raise BVHError(f"{path}: missing '}}': joint '{names[stack[-1]] if stack[-1] >= 0 else '?'}' is never closed")
-    if not names:
-        raise BVHError(f"{path}: no joints in HIERARCHY")
-    for j, o in enumerate(offsets):
-        if o is None:
-            raise BVHError(f"{path}: joint '{names[j]}' has no OFFSET")
-
-    # MOTION
-    header_lines = head.count("\n") + 1
-    lines = motion.splitlines()
+def _motion_header(path: str, motion: str) -> tuple:
+    """(frame count, frame time) of the MOTION section."""
     frames_m = re.search(r"Frames:\s*(\S+)", motion)
     time_m = re.search(r"Frame Time:\s*(\S+)", motion)
     if not frames_m or not time_m:
@@ -165,6 +202,14 @@ def load(path, max_frames: int | None = None) -> BVH:
         raise BVHError(f"{path}: Frames: {nframes}, expected at least 1")
     if not (math.isfinite(frame_time) and frame_time > 0):
         raise BVHError(f"{path}: Frame Time: {frame_time}, expected a positive number")
+    return nframes, frame_time
+
+
+def _motion_values(path: str, head: str, motion: str, nchan: int, max_frames: int | None) -> tuple:
+    """([frames, nchan] channel values, frame time), every value checked to be a finite number."""
+    nframes, frame_time = _motion_header(path, motion)
+    header_lines = head.count("\n") + 1
+    lines = motion.splitlines()
     start = next(k for k, l in enumerate(lines) if "Frame Time:" in l) + 1
     data_lines = [l for l in lines[start:] if l.strip()]
     if max_frames is not None:
@@ -172,7 +217,6 @@ def load(path, max_frames: int | None = None) -> BVH:
     if len(data_lines) < nframes:
         raise BVHError(f"{path}: 'Frames: {nframes}' but only {len(data_lines)} motion lines")
     data_lines = data_lines[:nframes]
-    nchan = sum(len(c) for c in channels)
     try:
         values = np.array(" ".join(data_lines).split(), dtype=np.float64)
     except ValueError:
@@ -191,10 +235,13 @@ def load(path, max_frames: int | None = None) -> BVH:
     if not np.all(np.isfinite(values)):
         f, c = np.argwhere(~np.isfinite(values))[0]
         raise BVHError(f"{path}: line {header_lines + start + f}: value {c + 1} is {values[f, c]}")
+    return values, frame_time
 
-    J = len(names)
-    offsets_a = np.array(offsets, dtype=np.float64)
-    positions = np.repeat(offsets_a[None], nframes, axis=0)
+
+def _local_pose(offsets: np.ndarray, channels: list, values: np.ndarray) -> tuple:
+    """Local positions [F, J, 3] (the offsets, or position channels) and rotations [F, J, 4]."""
+    nframes, J = len(values), len(offsets)
+    positions = np.repeat(offsets[None], nframes, axis=0)
     rotations = np.zeros((nframes, J, 4))
     rotations[..., 0] = 1.0
     col = 0
@@ -210,8 +257,18 @@ def load(path, max_frames: int | None = None) -> BVH:
             col += 1
         if rot_axes:
             rotations[:, j] = quat.from_euler(np.radians(values[:, rot_cols]), rot_axes)
-    return BVH(path=path, names=names, parents=np.array(parents), offsets=offsets_a, channels=channels,
-               frame_time=frame_time, positions=positions, rotations=quat.unroll(rotations), end_sites=end_sites)
+    return positions, quat.unroll(rotations)
+
+
+def load(path, max_frames: int | None = None) -> BVH:
+    path = str(path)
+    head, motion = _sections(path)
+    h = _HierarchyParser(path, head).parse()
+    values, frame_time = _motion_values(path, head, motion, sum(len(c) for c in h.channels), max_frames)
+    offsets = np.array(h.offsets, dtype=np.float64)
+    positions, rotations = _local_pose(offsets, h.channels, values)
+    return BVH(path=path, names=h.names, parents=np.array(h.parents), offsets=offsets, channels=h.channels,
+               frame_time=frame_time, positions=positions, rotations=rotations, end_sites=h.end_sites)
 
 
 def save(path, names, parents, offsets, positions, rotations, frame_time: float,

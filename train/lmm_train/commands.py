@@ -67,8 +67,9 @@ def cmd_fit(args) -> int:
     result = trainer.run()
     z = trainer.encode_all()
     np.save(Path(args.out) / "latent.npy", z)
+    rate = result["iterations"] / max(result["seconds"], 1e-9)
     fit.write_summary(args.out, {**result, "config": cfg.__dict__, "database": str(args.database),
-                                 "frames": db.frames, "iterations_per_second": result["iterations"] / max(result["seconds"], 1e-9)})
+                                 "frames": db.frames, "iterations_per_second": rate})
     _log(f"fit: {result['iterations']} iterations in {result['seconds'] / 60:.1f} min -> {args.out}/checkpoint.pt")
     if not args.no_plot:
         from . import plots
@@ -165,6 +166,24 @@ def cmd_quantise(args) -> int:
 
 # -- evaluate ---------------------------------------------------------------------------------
 
+def _print_summary(s: dict, worst: int) -> None:
+    for k, v in s.items():
+        if isinstance(v, list):
+            continue
+        print(f"{k:28s} {v:.4f}" if isinstance(v, float) else f"{k:28s} {v}")
+    print(f"\n{'joint':16s} {'mean cm':>8s} {'p99 cm':>8s} {'max cm':>8s} {'mean deg':>9s} {'p99 deg':>8s}")
+    for r in s["per_joint"]:
+        print(f"{r['joint']:16s} {r['mean_cm']:8.3f} {r['p99_cm']:8.3f} {r['max_cm']:8.3f} {r['mean_deg']:9.3f} "
+              f"{r['p99_deg']:8.3f}")
+    if worst:
+        print(f"\nworst {worst} frames:")
+        for r in s["worst_frames"]:
+            print(f"  {r['error_cm']:8.2f} cm  {r['clip']} frame {r['frame']}  {r['joint']}")
+        print("\nper clip (max / p99.9 cm):")
+        for r in s["per_clip"]:
+            print(f"  {r['max_cm']:8.2f} {r['p999_cm']:8.2f}  {r['clip']} ({r['frames']} frames)")
+
+
 def cmd_evaluate(args) -> int:
     from . import evaluate, lmmfile
     model = lmmfile.read(args.model)
@@ -177,20 +196,7 @@ def cmd_evaluate(args) -> int:
     if args.json:
         print(json.dumps(s))
     else:
-        for k, v in s.items():
-            if isinstance(v, list):
-                continue
-            print(f"{k:28s} {v:.4f}" if isinstance(v, float) else f"{k:28s} {v}")
-        print(f"\n{'joint':16s} {'mean cm':>8s} {'p99 cm':>8s} {'max cm':>8s} {'mean deg':>9s} {'p99 deg':>8s}")
-        for r in s["per_joint"]:
-            print(f"{r['joint']:16s} {r['mean_cm']:8.3f} {r['p99_cm']:8.3f} {r['max_cm']:8.3f} {r['mean_deg']:9.3f} {r['p99_deg']:8.3f}")
-        if args.worst:
-            print(f"\nworst {args.worst} frames:")
-            for r in s["worst_frames"]:
-                print(f"  {r['error_cm']:8.2f} cm  {r['clip']} frame {r['frame']}  {r['joint']}")
-            print("\nper clip (max / p99.9 cm):")
-            for r in s["per_clip"]:
-                print(f"  {r['max_cm']:8.2f} {r['p999_cm']:8.2f}  {r['clip']} ({r['frames']} frames)")
+        _print_summary(s, args.worst)
     if args.joints_figure:
         from . import plots
         plots.joint_errors(s["per_joint"], args.joints_figure, title=f"{Path(args.model).name}: error per joint")
@@ -247,7 +253,7 @@ def cmd_bvh(args) -> int:
     return 0
 
 
-def add_verbs(sub) -> None:
+def _add_database(sub) -> None:
     d = sub.add_parser("database", help="BVH files -> matching database (x, y per frame)",
                        description="Read BVH files and build the matching database (.npz).")
     d.add_argument("inputs", nargs="*", help="BVH files, folders or globs (relative to the data folder too)")
@@ -261,6 +267,8 @@ def add_verbs(sub) -> None:
     d.add_argument("--max-frames", type=int, help="read at most this many frames per file")
     d.set_defaults(func=cmd_database)
 
+
+def _add_fit(sub) -> None:
     f = sub.add_parser("fit", help="train the Compressor and Decompressor",
                        description="Train the Compressor and Decompressor on a database.")
     f.add_argument("database", help=".npz from 'database'")
@@ -303,6 +311,8 @@ def add_verbs(sub) -> None:
     f.add_argument("--no-plot", action="store_true", help="do not write loss.png")
     f.set_defaults(func=cmd_fit)
 
+
+def _add_finetune(sub) -> None:
     q = sub.add_parser("finetune", help="quantisation-aware fine-tuning of a fit (int8)",
                        description="Fine-tune a fit's Decompressor with fake int8 quantisation (QAT); "
                                    "export it with --int8.")
@@ -310,13 +320,16 @@ def add_verbs(sub) -> None:
     q.add_argument("fit", help="the float fit's output folder (or its checkpoint.pt)")
     q.add_argument("--out", required=True, help="output folder")
     q.add_argument("--iterations", type=int, default=10000)
-    q.add_argument("--lr", type=float, default=3e-5, help="learning rate (default 3e-5: measured better than 1e-4 from a trained fit)")
+    q.add_argument("--lr", type=float, default=3e-5,
+                   help="learning rate (default 3e-5: measured better than 1e-4 from a trained fit)")
     q.add_argument("--calibration", type=float, default=99.99, help="activation scale: this percentile of |input|")
     q.add_argument("--x-dtype", default="f32", choices=["f32", "f16", "i8"], help="train against x stored so")
     q.add_argument("--z-dtype", default="f32", choices=["f32", "f16", "i8", "i4"], help="train against z stored so")
     q.add_argument("--all-int8", action="store_true", help=ALL_INT8_HELP)
     q.set_defaults(func=cmd_finetune)
 
+
+def _add_export(sub) -> None:
     e = sub.add_parser("export", help="write model.lmm and raw.lmm",
                        description="Write model.lmm (networks + x, z) and raw.lmm (x, y) from a fit.")
     e.add_argument("database", help=".npz from 'database'")
@@ -329,13 +342,16 @@ def add_verbs(sub) -> None:
                                                      "--all-int8")
     e.add_argument("--compact", action="store_true",
                    help="int8 weights, int8 x and int8 z: with a latent of 24 ('fit --latent 24') the smallest file "
-                        "that stays under 1.5 cm on the demo data (27.7x, 0.96 cm; see bench/results/rate_distortion.md)")
+                        "that stays under 1.5 cm on the demo data (27.7x, 0.96 cm; "
+                        "see bench/results/rate_distortion.md)")
     e.add_argument("--calibration", type=float, default=99.99, help="PTQ activation scale: this percentile of |input|")
     e.add_argument("--all-int8", action="store_true", help=ALL_INT8_HELP)
     e.add_argument("--x-dtype", default="f32", choices=["f32", "f16", "i8"], help="storage of x in the database")
     e.add_argument("--z-dtype", default="f32", choices=["f32", "f16", "i8", "i4"], help="storage of z in the database")
     e.set_defaults(func=cmd_export)
 
+
+def _add_quantise(sub) -> None:
     k = sub.add_parser("quantise", help="int8 post-training quantisation of a model file",
                        description="Quantise a model's float32 decompressor to int8, calibrating on its database.")
     k.add_argument("model")
@@ -344,6 +360,8 @@ def add_verbs(sub) -> None:
     k.add_argument("--all-int8", action="store_true", help=ALL_INT8_HELP)
     k.set_defaults(func=cmd_quantise)
 
+
+def _add_evaluate(sub) -> None:
     v = sub.add_parser("evaluate", help="error and bytes of a model against its raw database",
                        description="Decompress every frame, run FK and compare with the raw database.")
     v.add_argument("model")
@@ -357,11 +375,15 @@ def add_verbs(sub) -> None:
                    help="also measure foot sliding: the toes' speed (cm/s) while the data says they are in contact")
     v.set_defaults(func=cmd_evaluate)
 
+
+def _add_plot(sub) -> None:
     p = sub.add_parser("plot", help="loss-curve PNG of a fit", description="Plot a fit's loss.csv.")
     p.add_argument("fit", help="fit folder or loss.csv")
     p.add_argument("--out", help="PNG path (default next to loss.csv)")
     p.set_defaults(func=cmd_plot)
 
+
+def _add_bvh(sub) -> None:
     b = sub.add_parser("bvh", help="BVH of a clip's reconstructed motion",
                        description="Write a clip's decompressed (or, with --raw, original) motion as BVH.")
     b.add_argument("model")
@@ -371,3 +393,14 @@ def add_verbs(sub) -> None:
     b.add_argument("--raw", help="write the raw database's motion instead (the original)")
     b.add_argument("--out", required=True)
     b.set_defaults(func=cmd_bvh)
+
+
+def add_verbs(sub) -> None:
+    _add_database(sub)
+    _add_fit(sub)
+    _add_finetune(sub)
+    _add_export(sub)
+    _add_quantise(sub)
+    _add_evaluate(sub)
+    _add_plot(sub)
+    _add_bvh(sub)
