@@ -7,7 +7,8 @@ JOINTS = [  # name, parent, offset (cm)
     ("Hips", None, (0, 90, 0)),
     ("LeftUpLeg", "Hips", (10, 0, 0)), ("LeftLeg", "LeftUpLeg", (0, -42, 0)), ("LeftFoot", "LeftLeg", (0, -42, 0)),
     ("LeftToe", "LeftFoot", (0, -5, 12)),
-    ("RightUpLeg", "Hips", (-10, 0, 0)), ("RightLeg", "RightUpLeg", (0, -42, 0)), ("RightFoot", "RightLeg", (0, -42, 0)),
+    ("RightUpLeg", "Hips", (-10, 0, 0)), ("RightLeg", "RightUpLeg", (0, -42, 0)),
+    ("RightFoot", "RightLeg", (0, -42, 0)),
     ("RightToe", "RightFoot", (0, -5, 12)),
     ("Spine", "Hips", (0, 10, 0)), ("Neck", "Spine", (0, 40, 0)), ("Head", "Neck", (0, 10, 0)),
     ("LeftArm", "Spine", (15, 35, 0)), ("LeftHand", "LeftArm", (0, -50, 0)),
@@ -24,7 +25,8 @@ def write(path, frames: int = 120, fps: float = 30.0, speed_cm_s: float = 100.0,
     for (n, p, _), nm in zip(JOINTS, names):
         children.setdefault(p, []).append(nm)
     offs = {nm: o for (n, p, o), nm in zip(JOINTS, names)}
-    parent_name = {nm: (None if p is None else names[[j[0] for j in JOINTS].index(p)]) for (n, p, o), nm in zip(JOINTS, names)}
+    index = [j[0] for j in JOINTS]
+    parent_name = {nm: (None if p is None else names[index.index(p)]) for (n, p, o), nm in zip(JOINTS, names)}
     kids = {}
     for nm in names:
         kids.setdefault(parent_name[nm], []).append(nm)

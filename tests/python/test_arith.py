@@ -10,7 +10,8 @@ def _torch_pair(activation, seed=0):
     from lmm_train import nets
     torch.manual_seed(seed)
     mlp = nets.MLP([11, 17, 9, 5], activation)
-    layers = [lmmfile.Dense(weight=lmmfile.Tensor(l.weight.detach().numpy().copy()), bias=l.bias.detach().numpy().copy(),
+    layers = [lmmfile.Dense(weight=lmmfile.Tensor(l.weight.detach().numpy().copy()),
+                            bias=l.bias.detach().numpy().copy(),
                             activation=activation if i + 1 < len(mlp.layers) else "none")
               for i, l in enumerate(mlp.layers)]
     rng = np.random.default_rng(seed)

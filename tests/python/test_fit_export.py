@@ -96,14 +96,17 @@ def test_a_perfect_decoder_scores_zero(exported):
     s = evaluate.summary(model, raw, y_pred=raw.database.y.dequantised())
     assert s["mean_joint_error_cm"] == 0 and s["max_joint_error_cm"] == 0 and s["mean_rotation_error_deg"] < 1e-3
     frames = raw.database.frames
-    expected = (27 + model.y_layout.size) * 4 * frames / (model.network("decompressor").parameter_bytes() + (27 + 8) * 4 * frames)
+    x_size = model.x_layout.size
+    expected = (x_size + model.y_layout.size) * 4 * frames / \
+        (model.network("decompressor").parameter_bytes() + (x_size + 8) * 4 * frames)
     assert abs(s["compression_ratio"] - expected) < 1e-9
 
 
 def test_bvh_of_a_reconstruction_parses(exported, tmp_path, run_lmm):
     from lmm_train import bvh
     from lmm_train.cli import main
-    assert main(["bvh", str(exported / "model.lmm"), "--clip", "0", "--end", "50", "--out", str(tmp_path / "a.bvh")]) == 0
+    assert main(["bvh", str(exported / "model.lmm"), "--clip", "0", "--end", "50",
+                 "--out", str(tmp_path / "a.bvh")]) == 0
     a = bvh.load(tmp_path / "a.bvh")
     assert a.frames == 50 and a.names[0] == "Simulation"
     run_lmm("decompress", exported / "model.lmm", "--clip", "0", "--out", tmp_path / "c.bvh")

@@ -18,7 +18,8 @@ def test_info_json_reports_what_python_wrote(tmp_path, run_lmm):
     assert info["skeleton"]["names"] == m.skeleton.names
     (net,) = info["networks"]
     assert net["role"] == "decompressor"
-    assert [(l["inputs"], l["outputs"], l["activation"]) for l in net["layers"]] == [(59, 512, "relu"), (512, 338, "none")]
+    layers = [(l["inputs"], l["outputs"], l["activation"]) for l in net["layers"]]
+    assert layers == [(59, 512, "relu"), (512, 338, "none")]
     assert net["parameter_bytes"] == m.networks[0].parameter_bytes()
     assert net["multiply_adds"] == 59 * 512 + 512 * 338
     assert info["database"]["frames"] == 321

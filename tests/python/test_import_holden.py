@@ -22,9 +22,6 @@ def read_bin(path):
         return a
     means = [arr() for _ in range(4)]
     layers = []
-    for _ in range(struct.unpack_from("<I", b, o)[0] if (o := o + 4) else 0):
-        pass
-    o -= 4
     count = struct.unpack_from("<I", b, o)[0]
     o += 4
     for _ in range(count):
@@ -36,7 +33,8 @@ def read_bin(path):
     return means, layers
 
 
-@pytest.mark.parametrize("name,role", [("decompressor", "decompressor"), ("stepper", "stepper"), ("projector", "projector")])
+@pytest.mark.parametrize("name,role", [("decompressor", "decompressor"), ("stepper", "stepper"),
+                                       ("projector", "projector")])
 def test_import_keeps_every_weight(tmp_path, run_lmm, name, role):
     src = HOLDEN / f"{name}.bin"
     if not src.exists():

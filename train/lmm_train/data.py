@@ -46,7 +46,10 @@ def resolve_inputs(items: list, data: str | None) -> list:
         if p.is_dir():
             out.extend(sorted(p.glob("*.bvh")))
         elif any(ch in str(p) for ch in "*?["):
-            matches = sorted(Path(p.anchor or ".").glob(str(p.relative_to(p.anchor))) if p.is_absolute() else Path(".").glob(str(p)))
+            if p.is_absolute():
+                matches = sorted(Path(p.anchor or ".").glob(str(p.relative_to(p.anchor))))
+            else:
+                matches = sorted(Path(".").glob(str(p)))
             if not matches:
                 raise UserError(f"no BVH files match {item}")
             out.extend(matches)

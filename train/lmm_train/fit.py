@@ -210,7 +210,8 @@ class Trainer:
             raise UserError(f"{path}: the checkpoint was trained on another skeleton")
         for key in ("latent", "compressor_hidden", "decompressor_hidden", "window"):
             if s["config"][key] != getattr(self.cfg, key):
-                raise UserError(f"{path}: the checkpoint has {key}={s['config'][key]}, this run {getattr(self.cfg, key)}")
+                raise UserError(f"{path}: the checkpoint has {key}={s['config'][key]}, "
+                                f"this run {getattr(self.cfg, key)}")
         self.compressor.load_state_dict(s["compressor"])
         self.decompressor.load_state_dict(s["decompressor"])
         self.optimizer.load_state_dict(s["optimizer"])

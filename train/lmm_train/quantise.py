@@ -39,7 +39,8 @@ def equalise(net: lmmfile.Network, e: np.ndarray) -> lmmfile.Network:
     multiplied by e_i."""
     first = net.layers[0]
     w = (first.weight.data * e[None, :]).astype(np.float32)
-    layers = [lmmfile.Dense(weight=lmmfile.Tensor(w), bias=first.bias, activation=first.activation)] + list(net.layers[1:])
+    layers = [lmmfile.Dense(weight=lmmfile.Tensor(w), bias=first.bias, activation=first.activation),
+              *net.layers[1:]]
     return lmmfile.Network(role=net.role, layers=layers, input_mean=net.input_mean,
                            input_std=(net.input_std * e).astype(np.float32),
                            output_mean=net.output_mean, output_std=net.output_std)

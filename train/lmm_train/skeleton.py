@@ -165,7 +165,8 @@ def mirror_map(names: list, cfg: SkeletonConfig) -> np.ndarray:
                 break
             cand = None
         if cand is None:
-            for pa, pb in ((r"_L$", "_R"), (r"_R$", "_L"), (r"_l$", "_r"), (r"_r$", "_l"), (r"^L_", "R_"), (r"^R_", "L_"),
+            for pa, pb in ((r"_L$", "_R"), (r"_R$", "_L"), (r"_l$", "_r"), (r"_r$", "_l"),
+                           (r"^L_", "R_"), (r"^R_", "L_"),
                            (r"^L(?=[A-Z])", "R"), (r"^R(?=[A-Z])", "L"), (r"^l(?=[a-z])", "r"), (r"^r(?=[a-z])", "l")):
                 c = re.sub(pa, pb, n)
                 if c != n and c in index:
