@@ -6,7 +6,7 @@ import sys
 import numpy as np
 import pytest
 
-from lmm_train import data, database, evaluate, fit, lmmfile, skeleton
+from lmm_train import data, database, evaluate, fit, layouts, lmmfile, skeleton
 
 TINY = dict(latent=8, compressor_hidden=[32, 32], decompressor_hidden=[48], batch=16, log_every=10,
             checkpoint_every=1000)
@@ -96,14 +96,17 @@ def test_a_perfect_decoder_scores_zero(exported):
     s = evaluate.summary(model, raw, y_pred=raw.database.y.dequantised())
     assert s["mean_joint_error_cm"] == 0 and s["max_joint_error_cm"] == 0 and s["mean_rotation_error_deg"] < 1e-3
     frames = raw.database.frames
-    expected = (27 + model.y_layout.size) * 4 * frames / (model.network("decompressor").parameter_bytes() + (27 + 8) * 4 * frames)
+    x_size = model.x_layout.size
+    expected = (x_size + model.y_layout.size) * 4 * frames / \
+        (model.network("decompressor").parameter_bytes() + (x_size + 8) * 4 * frames)
     assert abs(s["compression_ratio"] - expected) < 1e-9
 
 
 def test_bvh_of_a_reconstruction_parses(exported, tmp_path, run_lmm):
     from lmm_train import bvh
     from lmm_train.cli import main
-    assert main(["bvh", str(exported / "model.lmm"), "--clip", "0", "--end", "50", "--out", str(tmp_path / "a.bvh")]) == 0
+    assert main(["bvh", str(exported / "model.lmm"), "--clip", "0", "--end", "50",
+                 "--out", str(tmp_path / "a.bvh")]) == 0
     a = bvh.load(tmp_path / "a.bvh")
     assert a.frames == 50 and a.names[0] == "Simulation"
     run_lmm("decompress", exported / "model.lmm", "--clip", "0", "--out", tmp_path / "c.bvh")
@@ -139,7 +142,7 @@ def test_reference_training_choices_train(db, tmp_path, option):
     if "contact_weight" in option:
         assert t.weights["contacts"] == 2.0
     L_x = t.x_layout
-    plain = fit.group_std(db.x, fit.feature_groups(L_x), floor=1e-8)
+    plain = fit.group_std(db.x, layouts.groups(L_x), floor=1e-8)
     d = L_x.segment("trajectory_direction")
     if option.get("x_norm") == "group":
         np.testing.assert_allclose(t.norm["x_std"][d], plain[d], rtol=1e-2)

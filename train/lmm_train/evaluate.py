@@ -5,30 +5,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import layouts, lmmfile, quat
-from .database import pose_fk
+from . import arith, layouts, lmmfile, quat
+from .posefk import pose_fk
 from .errors import UserError
 
 
 DTYPE_NAMES = {"f32": "float32", "f16": "float16", "i8": "int8", "i4": "int4"}  # as lmm::dtype_name
-
-
-def evaluate_network(net: lmmfile.Network, inputs: np.ndarray, chunk: int = 4096) -> np.ndarray:
-    """Float network, float32 like the runtime (int8 networks: see quantise.emulate)."""
-    if any(l.weight.dtype != "f32" for l in net.layers):
-        from . import quantise
-        return quantise.emulate_network(net, inputs)
-    out = []
-    for i in range(0, len(inputs), chunk):
-        v = (inputs[i:i + chunk].astype(np.float32) - net.input_mean) / net.input_std
-        for layer in net.layers:
-            v = v @ layer.weight.data.T + layer.bias
-            if layer.activation == "relu":
-                v = np.maximum(v, 0.0)
-            elif layer.activation == "elu":
-                v = np.where(v > 0.0, v, np.expm1(np.minimum(v, 0.0)))
-        out.append(v * net.output_std + net.output_mean)
-    return np.concatenate(out).astype(np.float32)
 
 
 def decompress_all(model: lmmfile.ModelFile) -> np.ndarray:
@@ -39,7 +21,7 @@ def decompress_all(model: lmmfile.ModelFile) -> np.ndarray:
     if db is None or db.x is None or db.z is None:
         raise UserError("the model has no compressed database (x and z)")
     inputs = np.concatenate([db.x.dequantised(), db.z.dequantised()], axis=1)
-    return evaluate_network(net, inputs)
+    return arith.evaluate(net, inputs)
 
 
 def pose_errors(y_pred: np.ndarray, y_true: np.ndarray, parents, chunk: int = 8192) -> tuple:
@@ -85,7 +67,8 @@ def tail(pos: np.ndarray, clips: list, names: list, worst: int) -> dict:
     for f in order:
         c = int(clip_of[f])
         rows.append({"clip": clips[c][0] if c >= 0 else "", "frame": int(f - clips[c][1]) if c >= 0 else int(f),
-                     "database_frame": int(f), "joint": names[int(frame_joint[f]) + 1], "error_cm": float(frame_max[f])})
+                     "database_frame": int(f), "joint": names[int(frame_joint[f]) + 1],
+                     "error_cm": float(frame_max[f])})
     per_clip = [{"clip": n, "frames": int(e - s), "max_cm": float(pos[s:e].max()) if e > s else 0.0,
                  "p999_cm": float(np.percentile(pos[s:e], 99.9)) if e > s else 0.0} for n, s, e in clips]
     return {"worst_frames": rows, "per_clip": per_clip}
@@ -94,7 +77,9 @@ def tail(pos: np.ndarray, clips: list, names: list, worst: int) -> dict:
 def root_trajectory(y: np.ndarray, joints: int, fps: float, clips: list) -> tuple:
     """World rotation [N, 4] and position [N, 3] of the simulation bone, integrated per clip from
     the pose vectors' root velocity and angular velocity (in the root's frame), from the origin."""
-    d = layouts.split_pose(y.astype(np.float64), joints)
+    L = layouts.pose_layout(joints)
+    rvel = layouts.segment(y.astype(np.float64), L, "root_velocity")
+    rang = layouts.segment(y.astype(np.float64), L, "root_angular_velocity")
     rot = np.zeros((len(y), 4))
     pos = np.zeros((len(y), 3))
     dt = 1.0 / fps
@@ -102,8 +87,8 @@ def root_trajectory(y: np.ndarray, joints: int, fps: float, clips: list) -> tupl
         r, p = np.array([1.0, 0.0, 0.0, 0.0]), np.zeros(3)
         for f in range(s, e):
             rot[f], pos[f] = r, p
-            p = p + quat.mul_vec(r, d["rvel"][f]) * dt
-            r = quat.normalize(quat.mul(r, quat.from_scaled_angle_axis(d["rang"][f] * dt)))
+            p = p + quat.mul_vec(r, rvel[f]) * dt
+            r = quat.normalize(quat.mul(r, quat.from_scaled_angle_axis(rang[f] * dt)))
     return rot, pos
 
 
@@ -111,7 +96,7 @@ def foot_sliding(y_pred: np.ndarray, y_true: np.ndarray, parents, toes: list, fp
     """Mean horizontal speed (cm/s) of the toes in the frames where the data says they are in
     contact, the reconstructed poses placed on the data's root trajectory (0 would be no slide)."""
     joints = len(parents)
-    contact = layouts.split_pose(y_true, joints)["contacts"] > 0.5
+    contact = layouts.segment(y_true, layouts.pose_layout(joints), "contacts") > 0.5
     rot, pos = root_trajectory(y_true, joints, fps, clips)
     _, g = pose_fk(y_pred.astype(np.float64), parents)
     world = pos[:, None] + quat.mul_vec(rot[:, None], g[:, toes])
