@@ -66,12 +66,3 @@ def test_missing_file_and_empty_file(tmp_path):
     (tmp_path / "empty.bvh").write_text("")
     with pytest.raises(bvh.BVHError, match="no MOTION"):
         bvh.load(tmp_path / "empty.bvh")
-
-
-def test_save_load_round_trip(tmp_path):
-    b = bvh.load(MOCAP / "lafan1/walk4_subject1.bvh", max_frames=30)
-    out = tmp_path / "rt.bvh"
-    bvh.save(out, b.names, b.parents, b.offsets, b.positions, b.rotations, b.frame_time, order="xyz")
-    c = bvh.load(out)
-    np.testing.assert_allclose(quat.abs(c.rotations), quat.abs(b.rotations), atol=1e-5)
-    np.testing.assert_allclose(c.positions[:, 0], b.positions[:, 0], atol=1e-5)

@@ -24,13 +24,14 @@ def test_raw_poses_read_back_as_the_pose_vectors(model, tmp_path, run_lmm):
     order = [b.names.index(n) for n in m.skeleton.names]  # BVH lists joints depth first
     rotations, positions = b.rotations[:, order], b.positions[:, order]
     y = m.database.y.dequantised()[25:60].astype(np.float64)
-    parts = layouts.split_pose(y, len(m.skeleton.names))
+    local = quat.from_xform_xy(layouts.rotations(y, m.y_layout))
     # Joints below the root: the stored rotations (Z Y X Euler in degrees, 6 decimals) and positions.
-    np.testing.assert_allclose(quat.abs(rotations[:, 1:]), quat.abs(quat.from_xform_xy(parts["txy"])), atol=1e-4)
-    np.testing.assert_allclose(positions[:, 1] / 100.0, parts["pos"][:, 0], atol=1e-5)
+    np.testing.assert_allclose(quat.abs(rotations[:, 1:]), quat.abs(local), atol=1e-4)
+    np.testing.assert_allclose(positions[:, 1] / 100.0, layouts.segment(y, m.y_layout, "local_position")[:, 0],
+                               atol=1e-5)
     # The root starts at the origin and moves by the first frame's velocity in the root's frame.
     np.testing.assert_allclose(positions[0, 0], 0.0, atol=1e-6)
-    np.testing.assert_allclose(positions[1, 0] / 100.0, parts["rvel"][0] / m.skeleton.fps, atol=1e-5)
+    np.testing.assert_allclose(positions[1, 0] / 100.0, layouts.segment(y, m.y_layout, "root_velocity")[0] / m.skeleton.fps, atol=1e-5)
 
 
 def test_frame_range_and_reconstruction(model, tmp_path, run_lmm):

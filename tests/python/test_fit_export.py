@@ -102,18 +102,20 @@ def test_a_perfect_decoder_scores_zero(exported):
     assert abs(s["compression_ratio"] - expected) < 1e-9
 
 
-def test_bvh_of_a_reconstruction_parses(exported, tmp_path, run_lmm):
-    from lmm_train import bvh
-    from lmm_train.cli import main
-    assert main(["bvh", str(exported / "model.lmm"), "--clip", "0", "--end", "50",
-                 "--out", str(tmp_path / "a.bvh")]) == 0
-    a = bvh.load(tmp_path / "a.bvh")
-    assert a.frames == 50 and a.names[0] == "Simulation"
-    run_lmm("decompress", exported / "model.lmm", "--clip", "0", "--out", tmp_path / "c.bvh")
+def test_bvh_of_a_reconstruction_is_the_trainers_reconstruction(exported, tmp_path, run_lmm):
+    """lmm decompress (the one BVH writer) writes the poses the trainer's float network gives."""
+    from lmm_train import arith, bvh, layouts, lmmfile, quat
+    model = lmmfile.read(exported / "model.lmm")
+    run_lmm("decompress", exported / "model.lmm", "--clip", "0", "--end", "50", "--out", tmp_path / "c.bvh")
     c = bvh.load(tmp_path / "c.bvh")
-    assert c.names == a.names
-    # Same reconstruction from Python and C++ (joints below the root; the root is integrated).
-    np.testing.assert_allclose(quat_abs(c.rotations[:50, 2:]), quat_abs(a.rotations[:, 2:]), atol=2e-3)
+    assert c.frames == 50 and c.names[0] == "Simulation"
+    order = [c.names.index(n) for n in model.skeleton.names]  # BVH lists joints depth first
+    db = model.database
+    y = arith.evaluate(model.network("decompressor"), np.concatenate([db.x.dequantised()[:50],
+                                                                      db.z.dequantised()[:50]], 1))
+    rot = quat.from_xform_xy(layouts.rotations(y.astype(np.float64), model.y_layout))
+    # Joints below the root (the root is integrated), to the float32 and 6-decimal degree precision.
+    np.testing.assert_allclose(quat_abs(c.rotations[:, order][:, 1:]), quat_abs(rot), atol=2e-3)
     r = run_lmm("decompress", exported / "model.lmm", "--clip", "7", "--out", tmp_path / "x.bvh", check=False)
     assert r.returncode == 1 and "has 1 clips" in r.stderr
 
@@ -127,7 +129,7 @@ def test_cli_errors_are_one_clear_line(tmp_path):
     r = subprocess.run([sys.executable, "-m", "lmm_train", "fit", str(tmp_path / "none.npz"), "--out", str(tmp_path)],
                        capture_output=True, text=True)
     assert r.returncode == 1 and "none.npz" in r.stderr and "Traceback" not in r.stderr
-    for verb in ("database", "fit", "export", "evaluate", "plot", "bvh", "random-model", "golden"):
+    for verb in ("database", "fit", "export", "evaluate", "plot", "random-model", "golden"):
         h = subprocess.run([sys.executable, "-m", "lmm_train", verb, "--help"], capture_output=True, text=True)
         assert h.returncode == 0 and "usage" in h.stdout
 

@@ -10,9 +10,13 @@ def test_conversions_round_trip():
     np.testing.assert_allclose(quat.abs(quat.from_xform(quat.to_xform(q))), q, atol=1e-12)
     np.testing.assert_allclose(quat.abs(quat.from_xform_xy(quat.to_xform_xy(q))), q, atol=1e-12)
     np.testing.assert_allclose(quat.abs(quat.from_scaled_angle_axis(quat.to_scaled_angle_axis(q))), q, atol=1e-12)
+    axes = {a: np.eye(3)[i] for i, a in enumerate("xyz")}
     for order in ("zyx", "zxy", "xyz", "yxz", "xzy", "yzx"):
+        # BVH channel order: R = R_first(a) R_second(b) R_third(c).
         e = rng.uniform(-1.4, 1.4, (100, 3))
-        np.testing.assert_allclose(quat.to_euler(quat.from_euler(e, order), order), e, atol=1e-9)
+        r = [quat.from_angle_axis(e[:, i], axes[a]) for i, a in enumerate(order)]
+        np.testing.assert_allclose(quat.abs(quat.from_euler(e, order)),
+                                   quat.abs(quat.mul(quat.mul(r[0], r[1]), r[2])), atol=1e-12)
 
 
 def test_hamilton_product_rotates_column_vectors():

@@ -229,30 +229,6 @@ def cmd_plot(args) -> int:
     return 0
 
 
-def cmd_bvh(args) -> int:
-    from . import arith, bvhexport, lmmfile
-    model = lmmfile.read(args.model)
-    db = model.database
-    if db is None or not db.clips:
-        raise UserError(f"{args.model} has no database clips")
-    if not 0 <= args.clip < len(db.clips):
-        raise UserError(f"--clip {args.clip}: the model has clips 0 .. {len(db.clips) - 1}")
-    name, start, end = db.clips[args.clip]
-    a = start + (args.start or 0)
-    b = min(end, start + args.end) if args.end else end
-    if not start <= a < b:
-        raise UserError(f"frames [{args.start}, {args.end}) are not inside clip {args.clip} ({end - start} frames)")
-    if args.raw:
-        raw = lmmfile.read(args.raw)
-        y = raw.database.y.dequantised()[a:b]
-    else:
-        net = model.network("decompressor")
-        y = arith.evaluate(net, np.concatenate([db.x.dequantised()[a:b], db.z.dequantised()[a:b]], 1))
-    bvhexport.write(args.out, model.skeleton, y)
-    _log(f"bvh: clip {args.clip} '{name}' frames [{a - start}, {b - start}) -> {args.out}")
-    return 0
-
-
 def _add_database(sub) -> None:
     d = sub.add_parser("database", help="BVH files -> matching database (x, y per frame)",
                        description="Read BVH files and build the matching database (.npz).")
@@ -383,18 +359,6 @@ def _add_plot(sub) -> None:
     p.set_defaults(func=cmd_plot)
 
 
-def _add_bvh(sub) -> None:
-    b = sub.add_parser("bvh", help="BVH of a clip's reconstructed motion",
-                       description="Write a clip's decompressed (or, with --raw, original) motion as BVH.")
-    b.add_argument("model")
-    b.add_argument("--clip", type=int, required=True)
-    b.add_argument("--start", type=int, help="first frame within the clip")
-    b.add_argument("--end", type=int, help="one past the last frame within the clip")
-    b.add_argument("--raw", help="write the raw database's motion instead (the original)")
-    b.add_argument("--out", required=True)
-    b.set_defaults(func=cmd_bvh)
-
-
 def add_verbs(sub) -> None:
     _add_database(sub)
     _add_fit(sub)
@@ -403,4 +367,3 @@ def add_verbs(sub) -> None:
     _add_quantise(sub)
     _add_evaluate(sub)
     _add_plot(sub)
-    _add_bvh(sub)

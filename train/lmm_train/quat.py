@@ -172,15 +172,3 @@ def ik(grot: np.ndarray, gpos: np.ndarray, parents) -> tuple:
             lrot[..., j, :] = inv_mul(grot[..., p, :], grot[..., j, :])
             lpos[..., j, :] = inv_mul_vec(grot[..., p, :], gpos[..., j, :] - gpos[..., p, :])
     return lrot, lpos
-
-
-def to_euler(q: np.ndarray, order: str) -> np.ndarray:
-    """Euler angles (radians) for BVH channel order `order`, inverse of from_euler."""
-    m = to_xform(q)
-    i, j, k = ("xyz".index(order[0]), "xyz".index(order[1]), "xyz".index(order[2]))
-    # R = R_i(a) R_j(b) R_k(c); parity of the permutation decides the signs.
-    sign = 1.0 if (j - i) % 3 == 1 else -1.0
-    b = np.arcsin(np.clip(sign * m[..., i, k], -1.0, 1.0))
-    a = np.arctan2(-sign * m[..., j, k], m[..., k, k])
-    c = np.arctan2(-sign * m[..., i, j], m[..., i, i])
-    return np.stack([a, b, c], axis=-1)
