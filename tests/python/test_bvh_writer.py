@@ -31,7 +31,8 @@ def test_raw_poses_read_back_as_the_pose_vectors(model, tmp_path, run_lmm):
                                atol=1e-5)
     # The root starts at the origin and moves by the first frame's velocity in the root's frame.
     np.testing.assert_allclose(positions[0, 0], 0.0, atol=1e-6)
-    np.testing.assert_allclose(positions[1, 0] / 100.0, layouts.segment(y, m.y_layout, "root_velocity")[0] / m.skeleton.fps, atol=1e-5)
+    root_velocity = layouts.segment(y, m.y_layout, "root_velocity")
+    np.testing.assert_allclose(positions[1, 0] / 100.0, root_velocity[0] / m.skeleton.fps, atol=1e-5)
 
 
 def test_frame_range_and_reconstruction(model, tmp_path, run_lmm):

@@ -13,6 +13,7 @@ from .errors import UserError
 ALL_INT8_HELP = ("int8 for the first layer too (4x fewer bytes for its weights and the fastest kernels, but its "
                  "8-bit input of features and latent is the largest int8 error: demo model 0.93 against 0.85 cm)")
 
+
 def _log(msg: str) -> None:
     print(msg, file=sys.stderr, flush=True)
 
@@ -313,9 +314,9 @@ def _add_export(sub) -> None:
     e.add_argument("--out", required=True, help="output folder")
     e.add_argument("--with-compressor", action="store_true", help="also store the Compressor")
     e.add_argument("--no-raw", action="store_true", help="write model.lmm only (raw.lmm depends on the database alone)")
-    e.add_argument("--int8", action="store_true", help="int8 weights (post-training quantisation, or the scales "
-                                                     "of a 'finetune' fit); the first layer stays float32 unless "
-                                                     "--all-int8")
+    e.add_argument("--int8", action="store_true",
+                   help="int8 weights (post-training quantisation, or the scales of a 'finetune' fit); the first "
+                        "layer stays float32 unless --all-int8")
     e.add_argument("--compact", action="store_true",
                    help="int8 weights, int8 x and int8 z: with a latent of 24 ('fit --latent 24') the smallest file "
                         "that stays under 1.5 cm on the demo data (27.7x, 0.96 cm; "

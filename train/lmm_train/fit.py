@@ -58,8 +58,9 @@ class FitConfig:
     rotation_loss: str = "xy"         # "full": character-space rotations as whole 3x3 matrices
     fk_root: str = "predicted"        # "data": forward kinematics from the data's root motion
     output_norm: str = "group"        # "dim": one scale per output, none floored (constants exact)
-    x_norm: str = "matcher"           # x as the matcher normalises it (per-segment std / weight), or
-                                      # "group": per-segment std alone (before: mean 0.809 -> 0.768 cm)
+    # x as the matcher normalises it (per-segment std / weight), or "group": per-segment std alone
+    # (before: mean 0.809 -> 0.768 cm).
+    x_norm: str = "matcher"
     cross_clips: bool = False         # batch windows may span two clips
     # Ours, for the tail: this share of each batch drawn in proportion to each window's squared
     # worst joint error, measured over the whole database every hard_every iterations (demo

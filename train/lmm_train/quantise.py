@@ -11,6 +11,7 @@ import numpy as np
 from . import arith, lmmfile
 from .errors import UserError
 
+
 def calibrate_scale(values: np.ndarray, percentile: float, signed: bool) -> float:
     a = np.abs(values.reshape(-1)) if signed else np.maximum(values.reshape(-1), 0.0)
     top = float(np.percentile(a, percentile)) if percentile < 100 else float(a.max())
