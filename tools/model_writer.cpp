@@ -31,6 +31,7 @@ flatbuffers::Offset<fb::Tensor> tensor(flatbuffers::FlatBufferBuilder& b, const 
 flatbuffers::Offset<fb::Layout> layout(flatbuffers::FlatBufferBuilder& b, std::uint32_t size,
                                        const std::vector<SegmentSpec>& segments) {
   std::vector<flatbuffers::Offset<fb::Segment>> segs;
+  segs.reserve(segments.size());
   for (const SegmentSpec& s : segments) segs.push_back(fb::CreateSegment(b, b.CreateString(s.name), s.offset, s.size));
   return fb::CreateLayout(b, size, b.CreateVector(segs));
 }

@@ -144,7 +144,7 @@ TEST(Format, MismatchedLayerSizes) {
   tools::ModelSpec s = small_spec(1, 4, 3, {16, 8});
   s.networks[0].layers[1].inputs = 15;
   s.networks[0].layers[1].weight.cols = 15;
-  s.networks[0].layers[1].weight.f32.resize(15 * 8);
+  s.networks[0].layers[1].weight.f32.resize(std::size_t{15} * 8);
   expect_error(load_spec(s), ErrorCode::InvalidModel, "decompressor layer 2: takes 15 inputs but layer 1 gives 16");
 
   s = small_spec(1, 4, 3, {16, 8});
