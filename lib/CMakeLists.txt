@@ -11,7 +11,6 @@ add_library(lmm STATIC
   format/pack.cpp
   format/reference.cpp
   kernels/dispatch.cpp
-  kernels/kernels_scalar.cpp
   decompress.cpp
   pose/pose.cpp)
 add_library(lmm::lmm ALIAS lmm)
@@ -28,38 +27,53 @@ target_compile_options(lmm PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-ffp-contract=
 set_target_properties(lmm PROPERTIES POSITION_INDEPENDENT_CODE ON)
 lmm_warnings(lmm)
 
-# One translation unit per instruction set, each with its own flags.
-function(lmm_kernel_tu name define)
-  target_sources(lmm PRIVATE kernels/kernels_${name}.cpp)
-  set_source_files_properties(kernels/kernels_${name}.cpp PROPERTIES COMPILE_OPTIONS "${ARGN}")
-  target_compile_definitions(lmm PRIVATE ${define})
-  list(APPEND LMM_COMPILED_KERNELS ${name})
-  set(LMM_COMPILED_KERNELS ${LMM_COMPILED_KERNELS} PARENT_SCOPE)
-endfunction()
+# One translation unit per instruction set, each with its own flags: one row per kernels_<tu>.cpp,
+#   "tu  macro  processors  flags..."
+# tu: the file suffix; macro: defined when it is built (the `have` column of kernels/paths.def);
+# processors: which LMM_PROCESSORS_<name> regex CMAKE_SYSTEM_PROCESSOR must match; flags: its
+# compile options. With LMM_SIMD=NONE only the rows for `any` processor are built.
+set(LMM_PROCESSORS_any ".*")
+set(LMM_PROCESSORS_x86 "^(x86_64|AMD64|amd64|i[3-6]86)$")
+set(LMM_PROCESSORS_aarch64 "^(aarch64|arm64|ARM64)$")
+set(LMM_PROCESSORS_arm32 "^arm(v[1-8].*)?$")  # 32-bit only: not arm64
+# GCC 12 warns about _mm512_undefined_* inside its own AVX-512 headers (a known false positive).
+set(LMM_AVX512 "-mavx512f -mavx512cd -mavx512dq -mavx512bw -mavx512vl -mfma \
+$<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized> $<$<CXX_COMPILER_ID:GNU>:-Wno-uninitialized>")
+set(LMM_KERNEL_TUS
+  "scalar      LMM_HAVE_SCALAR      any"
+  "sse2        LMM_HAVE_SSE2        x86      -msse2"
+  "sse41       LMM_HAVE_SSE41       x86      -msse4.1"
+  "avx2        LMM_HAVE_AVX2        x86      -mavx2 -mfma"
+  "avxvnni     LMM_HAVE_AVXVNNI     x86      -mavx2 -mfma -mavxvnni"
+  "avx512      LMM_HAVE_AVX512      x86      ${LMM_AVX512}"
+  "avx512vnni  LMM_HAVE_AVX512VNNI  x86      ${LMM_AVX512} -mavx512vnni"
+  "neon64      LMM_HAVE_NEON        aarch64"
+  "neondot     LMM_HAVE_NEONDOT     aarch64  -march=armv8.2-a+dotprod"
+  "neon        LMM_HAVE_NEON        arm32")  # armv7: only when the target has NEON (below)
 
-set(LMM_COMPILED_KERNELS scalar)
-if(LMM_SIMD STREQUAL "AUTO")
-  if(CMAKE_SYSTEM_PROCESSOR MATCHES "^(x86_64|AMD64|amd64|i[3-6]86)$")
-    lmm_kernel_tu(sse2 LMM_HAVE_SSE2 -msse2)
-    lmm_kernel_tu(sse41 LMM_HAVE_SSE41 -msse4.1)
-    lmm_kernel_tu(avx2 LMM_HAVE_AVX2 -mavx2 -mfma)
-    # GCC 12 warns about _mm512_undefined_* inside its own AVX-512 headers (a known false positive).
-    set(LMM_AVX512_FLAGS -mavx512f -mavx512cd -mavx512dq -mavx512bw -mavx512vl -mfma
-        $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized> $<$<CXX_COMPILER_ID:GNU>:-Wno-uninitialized>)
-    lmm_kernel_tu(avx512 LMM_HAVE_AVX512 ${LMM_AVX512_FLAGS})
-    lmm_kernel_tu(avx512vnni LMM_HAVE_AVX512VNNI ${LMM_AVX512_FLAGS} -mavx512vnni)
-    lmm_kernel_tu(avxvnni LMM_HAVE_AVXVNNI -mavx2 -mfma -mavxvnni)
-  elseif(CMAKE_SYSTEM_PROCESSOR MATCHES "^(aarch64|arm64|ARM64)$")
-    lmm_kernel_tu(neon64 LMM_HAVE_NEON64)
-    lmm_kernel_tu(neondot LMM_HAVE_NEONDOT -march=armv8.2-a+dotprod)
-  elseif(CMAKE_SYSTEM_PROCESSOR MATCHES "^arm")
-    include(CheckCXXSourceCompiles)
-    check_cxx_source_compiles("#ifndef __ARM_NEON\n#error no neon\n#endif\nint main(){}" LMM_TARGET_HAS_NEON)
-    if(LMM_TARGET_HAS_NEON)
-      lmm_kernel_tu(neon LMM_HAVE_NEON)
-    endif()
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "${LMM_PROCESSORS_arm32}")
+  include(CheckCXXSourceCompiles)
+  check_cxx_source_compiles("#ifndef __ARM_NEON\n#error no neon\n#endif\nint main(){}" LMM_TARGET_HAS_NEON)
+  if(NOT LMM_TARGET_HAS_NEON)
+    set(LMM_PROCESSORS_arm32 "^$")  # armv7 without NEON: the scalar path only
   endif()
 endif()
+
+set(LMM_COMPILED_KERNELS)
+foreach(row IN LISTS LMM_KERNEL_TUS)
+  separate_arguments(row UNIX_COMMAND "${row}")
+  list(POP_FRONT row tu define processors)
+  if(NOT CMAKE_SYSTEM_PROCESSOR MATCHES "${LMM_PROCESSORS_${processors}}")
+    continue()
+  endif()
+  if(NOT processors STREQUAL "any" AND NOT LMM_SIMD STREQUAL "AUTO")
+    continue()
+  endif()
+  target_sources(lmm PRIVATE kernels/kernels_${tu}.cpp)
+  set_source_files_properties(kernels/kernels_${tu}.cpp PROPERTIES COMPILE_OPTIONS "${row}")
+  target_compile_definitions(lmm PRIVATE ${define})
+  list(APPEND LMM_COMPILED_KERNELS ${tu})
+endforeach()
 message(STATUS "lmm kernels: ${LMM_COMPILED_KERNELS}")
 
 # Installation: headers, the static library and a CMake package (find_package(lmm) ->

@@ -7,26 +7,32 @@
 
 namespace lmm {
 
+// The values are ABI: never renumber. Every path has its row, with the same value, in the
+// library's table of paths (lib/kernels/paths.def), which says its name, how it is built and when
+// it runs; the build fails when the two disagree.
 enum class KernelPath : int {
   Auto = 0,
-  Scalar,  // plain C++, every target
-  SSE2,    // x86-64 baseline
-  SSE41,
-  AVX2,        // AVX2 + FMA
-  AVXVNNI,     // AVX2 + FMA + AVX-VNNI (int8 vpdpbusd on 256-bit registers)
-  AVX512,      // AVX-512 F/CD/DQ/BW/VL
-  AVX512VNNI,  // AVX-512 + VNNI (int8 vpdpbusd on 512-bit registers)
-  NEON,        // armv7 NEON or aarch64 Advanced SIMD
-  NEONDOT,     // aarch64 with the dot-product extension (int8 sdot)
+  Scalar = 1,      // plain C++, every target
+  SSE2 = 2,        // x86-64 baseline
+  SSE41 = 3,       // SSE4.1
+  AVX2 = 4,        // AVX2 + FMA
+  AVXVNNI = 5,     // AVX2 + FMA + AVX-VNNI (int8 vpdpbusd on 256-bit registers)
+  AVX512 = 6,      // AVX-512 F/CD/DQ/BW/VL
+  AVX512VNNI = 7,  // AVX-512 + VNNI (int8 vpdpbusd on 512-bit registers)
+  NEON = 8,        // armv7 NEON or aarch64 Advanced SIMD
+  NEONDOT = 9,     // aarch64 with the dot-product extension (int8 sdot)
 };
 
-// "scalar", "sse2", "sse4.1", "avx2", "avxvnni", "avx512", "avx512vnni", "neon", "neondot", "auto".
+// The path's lower-case name: "scalar", "sse2", "sse4.1", "avx2", ..., or "auto"; "unknown" for a
+// value that is no path.
 const char* kernel_path_name(KernelPath path) noexcept;
-// Accepts the names above (case-insensitive); false when the name is unknown.
+// Accepts the names kernel_path_name gives, case-insensitive and with or without their dots
+// ("sse41"); false when the name is unknown.
 bool parse_kernel_path(std::string_view name, KernelPath* out) noexcept;
 
 // Compiled into this build and runnable on this CPU, best last. Always contains Scalar.
 std::vector<KernelPath> available_kernel_paths();
+// Whether `path` is compiled into this build and runs on this CPU (false for Auto).
 bool kernel_path_available(KernelPath path) noexcept;
 // The best available path, or LMM_ARCH when it is set to an available path.
 KernelPath default_kernel_path() noexcept;

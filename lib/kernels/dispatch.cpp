@@ -1,5 +1,6 @@
 // Run-time choice of the kernel path: what this build compiled (LMM_HAVE_<ISA>) intersected with
-// what this CPU and its operating system support.
+// what this CPU and its operating system support. Everything per path comes from the table of
+// paths, kernels/paths.def.
 #include <cctype>
 #include <cstdlib>
 #include <cstring>
@@ -14,54 +15,6 @@
 #if defined(__aarch64__) && defined(__linux__)
 #include <sys/auxv.h>
 #endif
-
-#if defined(LMM_HAVE_SSE2) || defined(LMM_HAVE_SSE41) || defined(LMM_HAVE_AVX2) || defined(LMM_HAVE_AVX512) || \
-    defined(LMM_HAVE_NEON) || defined(LMM_HAVE_NEON64)  // xsimd's arch tags
-#include <xsimd/xsimd.hpp>
-#endif
-
-namespace lmm::detail {
-#if defined(LMM_HAVE_SSE2)
-extern template struct Kernels<xsimd::sse2>;
-#endif
-#if defined(LMM_HAVE_SSE41)
-extern template struct Kernels<xsimd::sse4_1>;
-struct OpsSse41;
-extern template struct KernelsI8<OpsSse41>;
-#endif
-#if defined(LMM_HAVE_AVX2)
-extern template struct Kernels<xsimd::fma3<xsimd::avx2>>;
-struct OpsAvx2;
-extern template struct KernelsI8<OpsAvx2>;
-#endif
-#if defined(LMM_HAVE_AVXVNNI)
-struct OpsAvxVnni;
-extern template struct KernelsI8<OpsAvxVnni>;
-#endif
-#if defined(LMM_HAVE_AVX512)
-extern template struct Kernels<xsimd::avx512bw>;
-struct OpsAvx512Bw;
-extern template struct KernelsI8<OpsAvx512Bw>;
-#endif
-#if defined(LMM_HAVE_AVX512VNNI)
-struct OpsAvx512Vnni;
-extern template struct KernelsI8<OpsAvx512Vnni>;
-#endif
-#if defined(LMM_HAVE_NEON)
-extern template struct Kernels<xsimd::neon>;
-struct OpsNeon;
-extern template struct KernelsI8<OpsNeon>;
-#endif
-#if defined(LMM_HAVE_NEON64)
-extern template struct Kernels<xsimd::neon64>;
-struct OpsNeon64;
-extern template struct KernelsI8<OpsNeon64>;
-#endif
-#if defined(LMM_HAVE_NEONDOT)
-struct OpsNeonDot;
-extern template struct KernelsI8<OpsNeonDot>;
-#endif
-}  // namespace lmm::detail
 
 namespace lmm {
 namespace {
@@ -119,73 +72,91 @@ const CpuFeatures& cpu() noexcept {
   return features;
 }
 
-bool cpu_runs(KernelPath path) noexcept {
-  const CpuFeatures& f = cpu();
-  switch (path) {
-    case KernelPath::Scalar: return true;
-    case KernelPath::SSE2: return f.sse2;
-    case KernelPath::SSE41: return f.sse41;
-    case KernelPath::AVX2: return f.avx2_fma;
-    case KernelPath::AVXVNNI: return f.avxvnni;
-    case KernelPath::AVX512: return f.avx512;
-    case KernelPath::AVX512VNNI: return f.avx512vnni;
-    case KernelPath::NEON: return f.neon;
-    case KernelPath::NEONDOT: return f.neondot;
-    case KernelPath::Auto: return false;
-  }
-  return false;
-}
+// Whether this CPU and OS run each path (the `runs` column of kernels/paths.def).
+bool runs_scalar() noexcept { return true; }
+bool runs_sse2() noexcept { return cpu().sse2; }
+bool runs_sse41() noexcept { return cpu().sse41; }
+bool runs_avx2() noexcept { return cpu().avx2_fma; }
+bool runs_avxvnni() noexcept { return cpu().avxvnni; }
+bool runs_avx512() noexcept { return cpu().avx512; }
+bool runs_avx512vnni() noexcept { return cpu().avx512vnni; }
+bool runs_neon() noexcept { return cpu().neon; }
+bool runs_neondot() noexcept { return cpu().neondot; }
 
-constexpr KernelPath kAllPaths[] = {KernelPath::Scalar,     KernelPath::SSE2,    KernelPath::SSE41,
-                                    KernelPath::AVX2,       KernelPath::AVXVNNI, KernelPath::AVX512,
-                                    KernelPath::AVX512VNNI, KernelPath::NEON,    KernelPath::NEONDOT};
+// LMM_ENABLED(M) is 1 when the macro M is defined to 1 (as -DM defines it), else 0, and can sit
+// inside another macro's expansion, where #ifdef cannot.
+#define LMM_ENABLED_PLACEHOLDER_1 0,
+#define LMM_SECOND_ARG(a, b, ...) b
+#define LMM_ENABLED_SELECT(with_comma) LMM_SECOND_ARG(with_comma 1, 0, 0)
+#define LMM_ENABLED_PASTE(value) LMM_ENABLED_SELECT(LMM_ENABLED_PLACEHOLDER_##value)
+#define LMM_ENABLED(macro) LMM_ENABLED_PASTE(macro)
+
+struct PathRow {
+  KernelPath path;
+  const char* name;
+  bool compiled;            // its kernels are in this build
+  bool (*runs)() noexcept;  // this CPU and OS run it
+};
+
+// kernels/paths.def, in order of preference (worst first).
+constexpr PathRow kPaths[] = {
+#define LMM_KERNEL_PATH(Id, value, name, have, runs) {KernelPath::Id, name, LMM_ENABLED(have) == 1, &runs},
+#include "kernels/paths.def"
+#undef LMM_KERNEL_PATH
+};
+
+// The public enum keeps explicit values (ABI): it must agree with the table.
+#define LMM_KERNEL_PATH(Id, value, name, have, runs) \
+  static_assert(static_cast<int>(KernelPath::Id) == (value), "kernel_path.h and kernels/paths.def disagree on " #Id);
+#include "kernels/paths.def"
+#undef LMM_KERNEL_PATH
+
+const PathRow* find_row(KernelPath path) noexcept {
+  for (const PathRow& row : kPaths)
+    if (row.path == path) return &row;
+  return nullptr;
+}
 
 }  // namespace
 
 const char* kernel_path_name(KernelPath path) noexcept {
-  switch (path) {
-    case KernelPath::Auto: return "auto";
-    case KernelPath::Scalar: return "scalar";
-    case KernelPath::SSE2: return "sse2";
-    case KernelPath::SSE41: return "sse4.1";
-    case KernelPath::AVX2: return "avx2";
-    case KernelPath::AVXVNNI: return "avxvnni";
-    case KernelPath::AVX512: return "avx512";
-    case KernelPath::AVX512VNNI: return "avx512vnni";
-    case KernelPath::NEON: return "neon";
-    case KernelPath::NEONDOT: return "neondot";
-  }
-  return "unknown";
+  if (path == KernelPath::Auto) return "auto";
+  const PathRow* row = find_row(path);
+  return row ? row->name : "unknown";
 }
 
 bool parse_kernel_path(std::string_view name, KernelPath* out) noexcept {
   std::string lower;
   for (char ch : name) lower.push_back(static_cast<char>(std::tolower(static_cast<unsigned char>(ch))));
-  for (KernelPath p : kAllPaths) {
-    if (lower == kernel_path_name(p)) {
-      *out = p;
-      return true;
-    }
-  }
+  // Names compare with their dots left out too: "sse41" is "sse4.1".
+  const auto undotted = [](std::string_view s) {
+    std::string r;
+    for (char ch : s)
+      if (ch != '.') r.push_back(ch);
+    return r;
+  };
   if (lower == "auto") {
     *out = KernelPath::Auto;
     return true;
   }
-  if (lower == "sse41") {
-    *out = KernelPath::SSE41;
-    return true;
+  for (const PathRow& row : kPaths) {
+    if (lower == row.name || lower == undotted(row.name)) {
+      *out = row.path;
+      return true;
+    }
   }
   return false;
 }
 
 bool kernel_path_available(KernelPath path) noexcept {
-  return path != KernelPath::Auto && detail::kernel_set(path) != nullptr && cpu_runs(path);
+  const PathRow* row = find_row(path);
+  return row != nullptr && row->compiled && row->runs();
 }
 
 std::vector<KernelPath> available_kernel_paths() {
   std::vector<KernelPath> paths;
-  for (KernelPath p : kAllPaths)
-    if (kernel_path_available(p)) paths.push_back(p);
+  for (const PathRow& row : kPaths)
+    if (kernel_path_available(row.path)) paths.push_back(row.path);
   return paths;
 }
 
@@ -197,85 +168,29 @@ KernelPath default_kernel_path() noexcept {
     }
   }
   KernelPath best = KernelPath::Scalar;
-  for (KernelPath p : kAllPaths)
-    if (kernel_path_available(p)) best = p;
+  for (const PathRow& row : kPaths)
+    if (kernel_path_available(row.path)) best = row.path;
   return best;
 }
 
 namespace detail {
 
-namespace {
-
-// A path's table: its float kernels F (Kernels<Arch>) and int8 kernels I (KernelsI8<Ops>).
-template <class F, class I>
-KernelSet make_set(KernelPath path) {
-  return KernelSet{
-      path, F::block_panels, &F::dense_single, &F::dense_batch, I::block_panels, &I::dense_single, &I::dense_batch};
-}
-
-}  // namespace
-
 const KernelSet* kernel_set(KernelPath path) noexcept {
   switch (path) {
-    case KernelPath::Scalar: {
-      static const KernelSet set = make_set<Kernels<ScalarArch>, KernelsI8<ScalarI8>>(path);
-      return &set;
+    // A path not compiled names its kernel_set_<Id>() only in a discarded statement, which needs
+    // no definition.
+#define LMM_KERNEL_PATH(Id, value, name, have, runs) \
+  case KernelPath::Id:                               \
+    if constexpr (LMM_ENABLED(have) == 1) {          \
+      return &kernel_set_##Id();                     \
+    } else {                                         \
+      return nullptr;                                \
     }
-#if defined(LMM_HAVE_SSE2)
-    case KernelPath::SSE2: {
-      static const KernelSet set = make_set<Kernels<xsimd::sse2>, KernelsI8<ScalarI8>>(path);
-      return &set;
-    }
-#endif
-#if defined(LMM_HAVE_SSE41)
-    case KernelPath::SSE41: {
-      static const KernelSet set = make_set<Kernels<xsimd::sse4_1>, KernelsI8<OpsSse41>>(path);
-      return &set;
-    }
-#endif
-#if defined(LMM_HAVE_AVX2)
-    case KernelPath::AVX2: {
-      static const KernelSet set = make_set<Kernels<xsimd::fma3<xsimd::avx2>>, KernelsI8<OpsAvx2>>(path);
-      return &set;
-    }
-#endif
-#if defined(LMM_HAVE_AVX2) && defined(LMM_HAVE_AVXVNNI)
-    case KernelPath::AVXVNNI: {
-      static const KernelSet set = make_set<Kernels<xsimd::fma3<xsimd::avx2>>, KernelsI8<OpsAvxVnni>>(path);
-      return &set;
-    }
-#endif
-#if defined(LMM_HAVE_AVX512)
-    case KernelPath::AVX512: {
-      static const KernelSet set = make_set<Kernels<xsimd::avx512bw>, KernelsI8<OpsAvx512Bw>>(path);
-      return &set;
-    }
-#endif
-#if defined(LMM_HAVE_AVX512) && defined(LMM_HAVE_AVX512VNNI)
-    case KernelPath::AVX512VNNI: {
-      static const KernelSet set = make_set<Kernels<xsimd::avx512bw>, KernelsI8<OpsAvx512Vnni>>(path);
-      return &set;
-    }
-#endif
-#if defined(LMM_HAVE_NEON64)
-    case KernelPath::NEON: {
-      static const KernelSet set = make_set<Kernels<xsimd::neon64>, KernelsI8<OpsNeon64>>(path);
-      return &set;
-    }
-#if defined(LMM_HAVE_NEONDOT)
-    case KernelPath::NEONDOT: {
-      static const KernelSet set = make_set<Kernels<xsimd::neon64>, KernelsI8<OpsNeonDot>>(path);
-      return &set;
-    }
-#endif
-#elif defined(LMM_HAVE_NEON)
-    case KernelPath::NEON: {
-      static const KernelSet set = make_set<Kernels<xsimd::neon>, KernelsI8<OpsNeon>>(path);
-      return &set;
-    }
-#endif
-    default: return nullptr;
+#include "kernels/paths.def"
+#undef LMM_KERNEL_PATH
+    case KernelPath::Auto: break;
   }
+  return nullptr;
 }
 
 }  // namespace detail

@@ -45,6 +45,12 @@ struct KernelsI8 {
 // nullptr when the path is not compiled into this build.
 const KernelSet* kernel_set(KernelPath path) noexcept;
 
+// Each compiled path's table, defined by its kernels_<isa>.cpp (the one place that says which
+// float and int8 kernels make up the path): kernel_set_Scalar(), kernel_set_AVX2(), ...
+#define LMM_KERNEL_PATH(Id, value, name, have, runs) const KernelSet& kernel_set_##Id() noexcept;
+#include "kernels/paths.def"
+#undef LMM_KERNEL_PATH
+
 // Per-instruction-set kernels; Arch is an xsimd architecture tag, or ScalarArch.
 struct ScalarArch {};
 
@@ -55,6 +61,19 @@ struct Kernels {
   static void dense_batch(const PackedDense& layer, const float* in, std::size_t in_stride, float* out,
                           std::size_t out_stride, std::size_t rows);
 };
+
+namespace {
+
+// A path's table from its float kernels F (Kernels<Arch>) and int8 kernels I (KernelsI8<Ops>).
+// In an anonymous namespace, like every helper the per-instruction-set files share: each TU
+// keeps its own copy, compiled with its own flags.
+template <class F, class I>
+KernelSet make_set(KernelPath path) noexcept {
+  return KernelSet{
+      path, F::block_panels, &F::dense_single, &F::dense_batch, I::block_panels, &I::dense_single, &I::dense_batch};
+}
+
+}  // namespace
 
 }  // namespace lmm::detail
 

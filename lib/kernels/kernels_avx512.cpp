@@ -4,35 +4,19 @@
 // the hidden layer's non-zero inputs instead of three, over 1 KB contiguous rows. On the demo
 // model, six paired runs gave 5.5-7.4 us per pose against 5.7-7.6 us with 8 (won 4 of 6: within
 // this machine's noise); 12 and 24 were slower.
-#ifndef LMM_SINGLE_ACCUMULATORS
-#define LMM_SINGLE_ACCUMULATORS 16
-#endif
-#ifndef LMM_BATCH_ROWS
-#define LMM_BATCH_ROWS 12
-#endif
-#ifndef LMM_BATCH_REGS
-#define LMM_BATCH_REGS 2
-#endif
-#ifndef LMM_PREFETCH_ROWS
-#define LMM_PREFETCH_ROWS 4
-#endif
 #include "kernels/kernels_i8_impl.hpp"
 #include "kernels/kernels_impl.hpp"
 
 namespace lmm::detail {
 
-struct OpsAvx512Bw {
-  using Arch = xsimd::avx512bw;
-  using V = __m512i;
-  static constexpr std::uint32_t L = 16;
-  static constexpr bool kOffset = false;
-  static V zero() noexcept { return _mm512_setzero_si512(); }
-  static V load(const std::int8_t* p) noexcept { return _mm512_load_si512(p); }
-  static V broadcast4(const std::uint8_t* q) noexcept {
-    std::int32_t v;
-    std::memcpy(&v, q, 4);
-    return _mm512_set1_epi32(v);
-  }
+template <>
+struct FloatTuning<xsimd::avx512bw> : FloatTuningDefaults {
+  static constexpr int kSingleAccumulators = 16;
+  static constexpr int kBatchRows = 12;
+  static constexpr int kBatchRegs = 2;
+};
+
+struct OpsAvx512Bw : OpsDefaults<xsimd::avx512bw> {
   static V dot(V acc, V x, V w) noexcept {
     const __mmask64 negative = _mm512_movepi8_mask(x);
     const V signed_w = _mm512_mask_sub_epi8(w, negative, _mm512_setzero_si512(), w);
@@ -46,4 +30,10 @@ struct OpsAvx512Bw {
 
 template struct Kernels<xsimd::avx512bw>;
 template struct KernelsI8<OpsAvx512Bw>;
+
+const KernelSet& kernel_set_AVX512() noexcept {
+  static const KernelSet set = make_set<Kernels<xsimd::avx512bw>, KernelsI8<OpsAvx512Bw>>(KernelPath::AVX512);
+  return set;
+}
+
 }  // namespace lmm::detail

@@ -1,23 +1,14 @@
 // AVX-512 VNNI int8 kernels (vpdpbusd: unsigned inputs, stored as q + 128, times signed
-// weights; the 128 * sum(w) this adds is subtracted in the epilogue).
+// weights; the 128 * sum(w) this adds is subtracted in the epilogue), with the AVX-512 path's
+// float kernels.
 #include "kernels/kernels_i8_impl.hpp"
 
 #include <immintrin.h>
 
 namespace lmm::detail {
 
-struct OpsAvx512Vnni {
-  using Arch = xsimd::avx512bw;
-  using V = __m512i;
-  static constexpr std::uint32_t L = 16;
+struct OpsAvx512Vnni : OpsDefaults<xsimd::avx512bw> {
   static constexpr bool kOffset = true;
-  static V zero() noexcept { return _mm512_setzero_si512(); }
-  static V load(const std::int8_t* p) noexcept { return _mm512_load_si512(p); }
-  static V broadcast4(const std::uint8_t* q) noexcept {
-    std::int32_t v;
-    std::memcpy(&v, q, 4);
-    return _mm512_set1_epi32(v);
-  }
   static V dot(V acc, V x, V w) noexcept { return _mm512_dpbusd_epi32(acc, x, w); }
   static void store_q(V v, std::uint8_t* dst, bool offset) noexcept {
     __m128i bytes = _mm512_cvtepi32_epi8(v);
@@ -27,4 +18,10 @@ struct OpsAvx512Vnni {
 };
 
 template struct KernelsI8<OpsAvx512Vnni>;
+
+const KernelSet& kernel_set_AVX512VNNI() noexcept {
+  static const KernelSet set = make_set<Kernels<xsimd::avx512bw>, KernelsI8<OpsAvx512Vnni>>(KernelPath::AVX512VNNI);
+  return set;
+}
+
 }  // namespace lmm::detail

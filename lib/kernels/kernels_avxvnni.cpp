@@ -1,22 +1,15 @@
-// AVX-VNNI int8 kernels (vpdpbusd on 256-bit registers; inputs stored as q + 128).
+// AVX-VNNI int8 kernels (vpdpbusd on 256-bit registers; inputs stored as q + 128), with the AVX2
+// path's float kernels.
 #include "kernels/kernels_i8_impl.hpp"
 
 #include <immintrin.h>
 
 namespace lmm::detail {
 
-struct OpsAvxVnni {
-  using Arch = xsimd::fma3<xsimd::avx2>;
-  using V = __m256i;
-  static constexpr std::uint32_t L = 8;
+using Avx2 = xsimd::fma3<xsimd::avx2>;
+
+struct OpsAvxVnni : OpsDefaults<Avx2> {
   static constexpr bool kOffset = true;
-  static V zero() noexcept { return _mm256_setzero_si256(); }
-  static V load(const std::int8_t* p) noexcept { return _mm256_load_si256(reinterpret_cast<const __m256i*>(p)); }
-  static V broadcast4(const std::uint8_t* q) noexcept {
-    std::int32_t v;
-    std::memcpy(&v, q, 4);
-    return _mm256_set1_epi32(v);
-  }
   static V dot(V acc, V x, V w) noexcept { return _mm256_dpbusd_avx_epi32(acc, x, w); }
   static void store_q(V v, std::uint8_t* dst, bool offset) noexcept {
     const __m128i w16 = _mm_packs_epi32(_mm256_castsi256_si128(v), _mm256_extracti128_si256(v, 1));
@@ -27,4 +20,10 @@ struct OpsAvxVnni {
 };
 
 template struct KernelsI8<OpsAvxVnni>;
+
+const KernelSet& kernel_set_AVXVNNI() noexcept {
+  static const KernelSet set = make_set<Kernels<Avx2>, KernelsI8<OpsAvxVnni>>(KernelPath::AVXVNNI);
+  return set;
+}
+
 }  // namespace lmm::detail

@@ -1,13 +1,15 @@
 // int8 dense-layer kernel bodies, generic over an instruction set's dot-product step `Ops`.
-// Included only by the per-instruction-set translation units, which define their Ops before
-// including this file and end with `template struct KernelsI8<Ops>;`. Ops provides:
-//   using Arch = <xsimd architecture, for the float epilogue>;  using V = <int32 register>;
-//   L (int32 lanes = outputs per register), kOffset (dot takes unsigned inputs: signed ones are
-//   stored as q + 128 and 128 * sum(w) is subtracted after; inputs after a ReLU are stored as they
-//   are), zero(), load(const int8_t*),
-//   broadcast4(const uint8_t*), dot(acc, x, w), store_q(V, uint8_t*, bool offset)
-// Every float operation matches lib/format/reference.cpp's int8 arithmetic exactly (a product,
-// then a sum, no fused multiply-add), so all paths give bit-identical results.
+// Included only by the per-instruction-set translation units, which define their Ops after
+// including this file and end with `template struct KernelsI8<Ops>;`. An Ops derives from
+// OpsDefaults<Arch> (below) and adds or overrides:
+//   dot(acc, x, w)              acc + the four-way dot products of x's bytes and w's, per lane
+//   store_q(V, uint8_t*, bool)  the L int32 lanes saturated to bytes, XOR 0x80 when offset
+//   kOffset                     dot takes unsigned inputs: signed ones are stored as q + 128 and
+//                               128 * sum(w) is subtracted after (inputs after a ReLU are stored
+//                               as they are)
+//   kAccumulators, kBatchRows, kBatchRegs  the register tiling, when the defaults do not fit
+// Every float operation matches kernels/int8_rules.h exactly (a product, then a sum, no fused
+// multiply-add), so all paths give bit-identical results.
 #pragma once
 
 #include <cmath>
@@ -16,20 +18,36 @@
 
 #include <xsimd/xsimd.hpp>
 
+#include "kernels/int8_rules.h"
 #include "kernels/kernels.h"
-
-#ifndef LMM_I8_ACCUMULATORS
-#define LMM_I8_ACCUMULATORS 8
-#endif
-#ifndef LMM_I8_BATCH_ROWS
-#define LMM_I8_BATCH_ROWS 4
-#endif
-#ifndef LMM_I8_BATCH_REGS
-#define LMM_I8_BATCH_REGS 2
-#endif
 
 namespace lmm::detail {
 namespace {
+
+// What every Ops shares: the int32 register of Arch, its loads and broadcasts (through xsimd),
+// signed inputs, and the default register tiling.
+template <class A>
+struct OpsDefaults {
+  using Arch = A;  // the float epilogue's xsimd architecture
+  using V = typename xsimd::batch<std::int32_t, Arch>::register_type;
+  static constexpr std::uint32_t L = static_cast<std::uint32_t>(xsimd::batch<std::int32_t, Arch>::size);
+  static constexpr bool kOffset = false;
+  static constexpr int kAccumulators = 8;  // registers of accumulators in the matrix-vector kernel
+  static constexpr int kBatchRows = 4;     // rows in the matrix-matrix register tile
+  static constexpr int kBatchRegs = 2;     // registers of outputs in the matrix-matrix register tile
+
+  static V zero() noexcept { return xsimd::batch<std::int32_t, Arch>(0); }
+  // One register of packed weights (aligned: the weights are 64-byte aligned, blocks whole registers).
+  static V load(const std::int8_t* p) noexcept {
+    return xsimd::batch<std::int32_t, Arch>::load_aligned(reinterpret_cast<const std::int32_t*>(p));
+  }
+  // The 4 input bytes at q in every lane.
+  static V broadcast4(const std::uint8_t* q) noexcept {
+    std::int32_t v;
+    std::memcpy(&v, q, 4);
+    return xsimd::batch<std::int32_t, Arch>(v);
+  }
+};
 
 template <class Ops>
 inline bool offset_inputs(const PackedDenseI8& layer) noexcept {
@@ -37,7 +55,8 @@ inline bool offset_inputs(const PackedDenseI8& layer) noexcept {
 }
 
 inline std::uint8_t encode(int q, bool offset) noexcept {
-  return static_cast<std::uint8_t>(offset ? q + 128 : static_cast<std::uint8_t>(static_cast<std::int8_t>(q)));
+  return static_cast<std::uint8_t>(offset ? q + kUnsignedOffset
+                                          : static_cast<std::uint8_t>(static_cast<std::int8_t>(q)));
 }
 
 // q_i = clamp(rint(v_i * (1 / s)), qmin, qmax), stored as the path's encoding; padding encodes 0.
@@ -53,11 +72,8 @@ inline void quantise_row(const PackedDenseI8& layer, const float* in, std::uint8
     const BF r = xsimd::min(xsimd::max(xsimd::nearbyint(t), lo), hi);
     Ops::store_q(static_cast<typename Ops::V>(xsimd::batch_cast<std::int32_t>(r)), q + i, offset);
   }
-  for (; i < layer.inputs; ++i) {
-    const float r = std::nearbyint(in[i] * layer.inverse_input_scale);
-    const float c = std::fmin(std::fmax(r, static_cast<float>(layer.qmin)), static_cast<float>(layer.qmax));
-    q[i] = encode(static_cast<int>(c), offset);
-  }
+  for (; i < layer.inputs; ++i)
+    q[i] = encode(static_cast<int>(quantise(in[i], layer.inverse_input_scale, layer.qmin, layer.qmax)), offset);
   for (; i < layer.inputs_padded; ++i) q[i] = encode(0, offset);
 }
 
@@ -66,7 +82,7 @@ inline void epilogue(const PackedDenseI8& layer, typename Ops::V acc, std::uint3
   using BF = xsimd::batch<float, typename Ops::Arch>;
   using BI = xsimd::batch<std::int32_t, typename Ops::Arch>;
   BI a(acc);
-  if (offset_inputs<Ops>(layer)) a = a - (BI::load_aligned(layer.weight_sums.data() + o) << 7);
+  if (offset_inputs<Ops>(layer)) a = a - (BI::load_aligned(layer.weight_sums.data() + o) << kUnsignedOffsetShift);
   BF f = xsimd::batch_cast<float>(a);
   f = f * BF::load_aligned(layer.scale.data() + o);
   f = f + BF::load_aligned(layer.bias.data() + o);
@@ -152,7 +168,7 @@ inline void batch_rows_i8(std::size_t left, const PackedDenseI8& layer, std::uin
 template <class Ops, int REGS>
 inline void batch_columns_i8(const PackedDenseI8& layer, std::uint32_t b, std::uint32_t column, const std::uint8_t* q,
                              std::size_t q_stride, float* out, std::size_t out_stride, std::size_t rows) noexcept {
-  constexpr int ROWS = LMM_I8_BATCH_ROWS;
+  constexpr int ROWS = Ops::kBatchRows;
   std::size_t r = 0;
   for (; r + ROWS <= rows; r += ROWS)
     batch_tile_i8<Ops, ROWS, REGS>(layer, b, column, q + r * q_stride, q_stride, out + r * out_stride, out_stride);
@@ -164,14 +180,14 @@ inline void batch_columns_i8(const PackedDenseI8& layer, std::uint32_t b, std::u
 }  // namespace
 
 template <class Ops>
-const std::uint32_t KernelsI8<Ops>::block_panels = LMM_I8_ACCUMULATORS / (kPanel / Ops::L) > 0
-                                                       ? LMM_I8_ACCUMULATORS / (kPanel / Ops::L)
+const std::uint32_t KernelsI8<Ops>::block_panels = Ops::kAccumulators / (kPanel / Ops::L) > 0
+                                                       ? Ops::kAccumulators / (kPanel / Ops::L)
                                                        : 1;
 
 template <class Ops>
 void KernelsI8<Ops>::dense_single(const PackedDenseI8& layer, const float* in, float* out, std::uint8_t* q) {
   constexpr int PANEL_REGS = static_cast<int>(kPanel / Ops::L);
-  constexpr int K = LMM_I8_ACCUMULATORS / PANEL_REGS * PANEL_REGS;
+  constexpr int K = Ops::kAccumulators / PANEL_REGS * PANEL_REGS;
   quantise_row<Ops>(layer, in, q);
   for (std::uint32_t b = 0; b < layer.block_count(); ++b) {
     const int regs = static_cast<int>(layer.block_width(b) / Ops::L);
@@ -186,7 +202,7 @@ void KernelsI8<Ops>::dense_single(const PackedDenseI8& layer, const float* in, f
 template <class Ops>
 void KernelsI8<Ops>::dense_batch(const PackedDenseI8& layer, const float* in, std::size_t in_stride, float* out,
                                  std::size_t out_stride, std::size_t rows, std::uint8_t* q) {
-  constexpr int REGS = LMM_I8_BATCH_REGS;
+  constexpr int REGS = Ops::kBatchRegs;
   constexpr int PANEL_REGS = static_cast<int>(kPanel / Ops::L);
   static_assert((REGS * Ops::L) % kPanel == 0, "a batch tile must cover whole panels");
   constexpr std::uint32_t TILE = static_cast<std::uint32_t>(REGS) * Ops::L;

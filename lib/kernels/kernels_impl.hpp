@@ -1,10 +1,8 @@
 // Dense-layer kernel bodies, generic over an xsimd architecture. Included only by the
 // per-instruction-set translation units (kernels_<isa>.cpp), each compiled with its own flags and
-// ending in an explicit instantiation of Kernels<Arch>. Each includer defines, before including:
-//   LMM_SINGLE_ACCUMULATORS  registers of accumulators in the matrix-vector kernel
-//   LMM_BATCH_ROWS           rows (characters) in the matrix-matrix register tile
-//   LMM_BATCH_REGS           registers of outputs in the matrix-matrix register tile
-//   LMM_PREFETCH_ROWS        (optional) how many non-zero rows ahead to prefetch, 0 for none
+// ending in an explicit instantiation of Kernels<Arch>. Each includer specialises
+// FloatTuning<Arch> (below) before that instantiation, deriving from FloatTuningDefaults and
+// overriding what differs.
 // Helpers sit in an anonymous namespace: TUs built with different instruction sets must never
 // share an inline function, or the linker could hand an AVX-512 copy to the SSE2 path.
 #pragma once
@@ -16,15 +14,24 @@
 
 #include "kernels/kernels.h"
 
-#ifndef LMM_PREFETCH_ROWS
-#define LMM_PREFETCH_ROWS 0
-#endif
-
 #if defined(__AVX512F__) || defined(__AVX2__)
 #include <immintrin.h>
 #endif
 
 namespace lmm::detail {
+
+// The register tiling of the float kernels on one instruction set.
+struct FloatTuningDefaults {
+  static constexpr int kSingleAccumulators = 8;      // registers of accumulators in the matrix-vector kernel
+  static constexpr int kBatchRows = 3;               // rows (characters) in the matrix-matrix register tile
+  static constexpr int kBatchRegs = 4;               // registers of outputs in the matrix-matrix register tile
+  static constexpr std::uint32_t kPrefetchRows = 4;  // non-zero rows to prefetch ahead, 0 for none
+};
+
+// No definition: every path that instantiates Kernels<Arch> says its own.
+template <class Arch>
+struct FloatTuning;
+
 namespace {
 
 template <class B>
@@ -79,7 +86,7 @@ inline void single_block(const float* block, const float* bias, const float* in,
   for (int k = 0; k < K; ++k) acc[k] = B::load_aligned(bias + k * W);
   if (idx != nullptr) {
     // Skipped rows break the hardware prefetchers' stride detection; the rows to come are known.
-    constexpr std::uint32_t ahead = LMM_PREFETCH_ROWS;
+    constexpr std::uint32_t ahead = FloatTuning<Arch>::kPrefetchRows;
     for (std::uint32_t c = 0; c < count; ++c) {
       const std::uint32_t i = idx[c];
       if constexpr (ahead > 0) {
@@ -156,7 +163,7 @@ inline void batch_rows_remainder(std::size_t left, const float* block, std::size
 template <class Arch, int REGS>
 inline void batch_columns(const PackedDense& layer, std::uint32_t b, std::uint32_t column, const float* in,
                           std::size_t in_stride, float* out, std::size_t out_stride, std::size_t rows) noexcept {
-  constexpr int ROWS = LMM_BATCH_ROWS;
+  constexpr int ROWS = FloatTuning<Arch>::kBatchRows;
   const std::size_t stride = layer.block_width(b);
   const std::size_t first = std::size_t(b) * layer.block_panels * kPanel + column;
   const float* block = layer.block(b) + column;
@@ -174,11 +181,10 @@ inline void batch_columns(const PackedDense& layer, std::uint32_t b, std::uint32
 }  // namespace
 
 template <class Arch>
-const std::uint32_t Kernels<Arch>::block_panels = LMM_SINGLE_ACCUMULATORS / (kPanel / xsimd::batch<float, Arch>::size) >
-                                                          0
-                                                      ? LMM_SINGLE_ACCUMULATORS /
-                                                            (kPanel / xsimd::batch<float, Arch>::size)
-                                                      : 1;
+const std::uint32_t Kernels<Arch>::block_panels =
+    FloatTuning<Arch>::kSingleAccumulators / (kPanel / xsimd::batch<float, Arch>::size) > 0
+        ? FloatTuning<Arch>::kSingleAccumulators / (kPanel / xsimd::batch<float, Arch>::size)
+        : 1;
 
 template <class Arch>
 void Kernels<Arch>::dense_single(const PackedDense& layer, const float* in, float* out, std::uint32_t* nonzero) {
@@ -186,7 +192,7 @@ void Kernels<Arch>::dense_single(const PackedDense& layer, const float* in, floa
   constexpr int W = static_cast<int>(B::size);
   static_assert(kPanel % W == 0, "a panel must be a whole number of registers");
   constexpr int PANEL_REGS = static_cast<int>(kPanel) / W;
-  constexpr int K = LMM_SINGLE_ACCUMULATORS / PANEL_REGS * PANEL_REGS;  // registers per full block
+  constexpr int K = FloatTuning<Arch>::kSingleAccumulators / PANEL_REGS * PANEL_REGS;  // registers per full block
 
   const std::uint32_t* idx = nullptr;
   std::uint32_t count = layer.inputs;
@@ -212,7 +218,7 @@ void Kernels<Arch>::dense_batch(const PackedDense& layer, const float* in, std::
                                 std::size_t out_stride, std::size_t rows) {
   using B = xsimd::batch<float, Arch>;
   constexpr int W = static_cast<int>(B::size);
-  constexpr int REGS = LMM_BATCH_REGS;
+  constexpr int REGS = FloatTuning<Arch>::kBatchRegs;
   constexpr int PANEL_REGS = static_cast<int>(kPanel) / W;
   static_assert((REGS * W) % kPanel == 0, "a batch tile must cover whole panels");
   constexpr std::uint32_t TILE = static_cast<std::uint32_t>(REGS * W);

@@ -1,37 +1,18 @@
 // armv7 NEON kernels: float, and int8 with widening multiplies (no pairwise add across
-// registers on armv7: the halves are added with vpadd_s32).
-#ifndef LMM_SINGLE_ACCUMULATORS
-#define LMM_SINGLE_ACCUMULATORS 8
-#endif
-#ifndef LMM_BATCH_ROWS
-#define LMM_BATCH_ROWS 3
-#endif
-#ifndef LMM_BATCH_REGS
-#define LMM_BATCH_REGS 4
-#endif
-#ifndef LMM_PREFETCH_ROWS
-#define LMM_PREFETCH_ROWS 4
-#endif
-#include "kernels/kernels_impl.hpp"
-#define LMM_I8_BATCH_REGS 4
+// registers on armv7: the halves are added with vpadd_s32). On aarch64 kernels_neon64.cpp builds
+// the same path.
 #include "kernels/kernels_i8_impl.hpp"
+#include "kernels/kernels_impl.hpp"
 
 #include <arm_neon.h>
 
 namespace lmm::detail {
 
-struct OpsNeon {
-  using Arch = xsimd::neon;
-  using V = int32x4_t;
-  static constexpr std::uint32_t L = 4;
-  static constexpr bool kOffset = false;
-  static V zero() noexcept { return vdupq_n_s32(0); }
-  static V load(const std::int8_t* p) noexcept { return vreinterpretq_s32_s8(vld1q_s8(p)); }
-  static V broadcast4(const std::uint8_t* q) noexcept {
-    std::int32_t v;
-    std::memcpy(&v, q, 4);
-    return vdupq_n_s32(v);
-  }
+template <>
+struct FloatTuning<xsimd::neon> : FloatTuningDefaults {};
+
+struct OpsNeon : OpsDefaults<xsimd::neon> {
+  static constexpr int kBatchRegs = 4;
   static V dot(V acc, V x, V w) noexcept {
     const int8x16_t xs = vreinterpretq_s8_s32(x), ws = vreinterpretq_s8_s32(w);
     const int32x4_t lo = vpaddlq_s16(vmull_s8(vget_low_s8(xs), vget_low_s8(ws)));
@@ -50,4 +31,10 @@ struct OpsNeon {
 
 template struct Kernels<xsimd::neon>;
 template struct KernelsI8<OpsNeon>;
+
+const KernelSet& kernel_set_NEON() noexcept {
+  static const KernelSet set = make_set<Kernels<xsimd::neon>, KernelsI8<OpsNeon>>(KernelPath::NEON);
+  return set;
+}
+
 }  // namespace lmm::detail

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstring>
 
+#include "kernels/int8_rules.h"
 #include "kernels/kernels.h"
 
 namespace lmm::detail {
@@ -65,11 +66,8 @@ void Kernels<ScalarArch>::dense_batch(const PackedDense& layer, const float* in,
 namespace {
 
 void quantise_row_scalar(const PackedDenseI8& layer, const float* in, std::int8_t* q) noexcept {
-  for (std::uint32_t i = 0; i < layer.inputs; ++i) {
-    const float r = std::nearbyint(in[i] * layer.inverse_input_scale);
-    const float c = std::fmin(std::fmax(r, static_cast<float>(layer.qmin)), static_cast<float>(layer.qmax));
-    q[i] = static_cast<std::int8_t>(c);
-  }
+  for (std::uint32_t i = 0; i < layer.inputs; ++i)
+    q[i] = static_cast<std::int8_t>(quantise(in[i], layer.inverse_input_scale, layer.qmin, layer.qmax));
   for (std::uint32_t i = layer.inputs; i < layer.inputs_padded; ++i) q[i] = 0;
 }
 
@@ -80,12 +78,11 @@ void dense_i8_row(const PackedDenseI8& layer, const std::int8_t* q, float* out) 
     for (std::uint32_t k = 0; k < width; ++k) {
       std::int32_t acc = 0;
       for (std::uint32_t g = 0; g < layer.groups(); ++g) {
-        const std::int8_t* w = block + (std::size_t(g) * width + k) * 4;
-        for (int j = 0; j < 4; ++j) acc += std::int32_t(q[4 * g + j]) * std::int32_t(w[j]);
+        const std::int8_t* w = block + (std::size_t(g) * width + k) * kInt8Group;
+        for (std::uint32_t j = 0; j < kInt8Group; ++j) acc += std::int32_t(q[kInt8Group * g + j]) * std::int32_t(w[j]);
       }
       const std::uint32_t o = first + k;
-      const float scaled = static_cast<float>(acc) * layer.scale[o];
-      out[o] = activate_scalar(scaled + layer.bias[o], layer.activation);
+      out[o] = activate_scalar(dequantise(acc, layer.scale[o], layer.bias[o]), layer.activation);
     }
   }
 }
@@ -111,6 +108,11 @@ void KernelsI8<ScalarI8>::dense_batch(const PackedDenseI8& layer, const float* i
     quantise_row_scalar(layer, in + r * in_stride, q);
     dense_i8_row(layer, q, out + r * out_stride);
   }
+}
+
+const KernelSet& kernel_set_Scalar() noexcept {
+  static const KernelSet set = make_set<Kernels<ScalarArch>, KernelsI8<ScalarI8>>(KernelPath::Scalar);
+  return set;
 }
 
 }  // namespace lmm::detail

@@ -1,18 +1,17 @@
-// SSE2 float kernels; compiled with this instruction set's flags only (see lib/CMakeLists.txt).
-#ifndef LMM_SINGLE_ACCUMULATORS
-#define LMM_SINGLE_ACCUMULATORS 8
-#endif
-#ifndef LMM_BATCH_ROWS
-#define LMM_BATCH_ROWS 3
-#endif
-#ifndef LMM_BATCH_REGS
-#define LMM_BATCH_REGS 4
-#endif
-#ifndef LMM_PREFETCH_ROWS
-#define LMM_PREFETCH_ROWS 4
-#endif
+// SSE2 kernels: float, and the scalar int8 kernels; compiled with this instruction set's flags
+// only (see lib/CMakeLists.txt).
 #include "kernels/kernels_impl.hpp"
 
 namespace lmm::detail {
+
+template <>
+struct FloatTuning<xsimd::sse2> : FloatTuningDefaults {};
+
 template struct Kernels<xsimd::sse2>;
+
+const KernelSet& kernel_set_SSE2() noexcept {
+  static const KernelSet set = make_set<Kernels<xsimd::sse2>, KernelsI8<ScalarI8>>(KernelPath::SSE2);
+  return set;
+}
+
 }  // namespace lmm::detail

@@ -2,8 +2,10 @@
 // that are and are not multiples of the register widths, single pose and batch.
 #include <gtest/gtest.h>
 
+#include <cctype>
 #include <cmath>
 #include <random>
+#include <string>
 
 #include "test_util.h"
 
@@ -132,4 +134,38 @@ TEST(Kernels, ScalarIsAlwaysAvailableAndAutoPicksTheBest) {
 #if defined(__x86_64__)
   EXPECT_TRUE(kernel_path_available(KernelPath::SSE2));
 #endif
+}
+
+// The table of paths (lib/kernels/paths.def) gives every value from 1 up a name, with no gap and
+// no name twice: each name, and each without its dots, parses back to its own value.
+TEST(Kernels, EveryPathNameRoundTrips) {
+  constexpr int kBeyondAnyPath = 64;
+  int named = 0;
+  for (int v = 1; v < kBeyondAnyPath; ++v) {
+    const KernelPath path = static_cast<KernelPath>(v);
+    const std::string name = kernel_path_name(path);
+    if (name == "unknown") break;
+    ++named;
+    SCOPED_TRACE(name);
+    KernelPath parsed = KernelPath::Auto;
+    ASSERT_TRUE(parse_kernel_path(name, &parsed));
+    EXPECT_EQ(parsed, path);
+    std::string undotted, upper;
+    for (char ch : name) {
+      if (ch != '.') undotted.push_back(ch);
+      upper.push_back(static_cast<char>(std::toupper(static_cast<unsigned char>(ch))));
+    }
+    parsed = KernelPath::Auto;
+    ASSERT_TRUE(parse_kernel_path(undotted, &parsed));
+    EXPECT_EQ(parsed, path);
+    parsed = KernelPath::Auto;
+    ASSERT_TRUE(parse_kernel_path(upper, &parsed));
+    EXPECT_EQ(parsed, path);
+  }
+  EXPECT_GE(named, static_cast<int>(KernelPath::NEONDOT));
+  for (int v = named + 1; v < kBeyondAnyPath; ++v)
+    EXPECT_STREQ(kernel_path_name(static_cast<KernelPath>(v)), "unknown") << v;
+  EXPECT_STREQ(kernel_path_name(KernelPath::Auto), "auto");
+  for (KernelPath path : available_kernel_paths()) EXPECT_TRUE(kernel_path_available(path));
+  EXPECT_FALSE(kernel_path_available(KernelPath::Auto));
 }
