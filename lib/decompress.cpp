@@ -9,6 +9,7 @@
 #include <string>
 
 #include "format/model_impl.h"
+#include "kernels/int8_rules.h"
 #include "util/half.h"
 
 namespace lmm {
@@ -111,9 +112,7 @@ void read_row(const detail::TensorView& t, std::uint32_t frame, float* dst) noex
     case DType::I4: {
       const auto* q = static_cast<const std::uint8_t*>(t.data) + std::size_t(frame) * ((t.cols + 1) / 2);
       for (std::uint32_t c = 0; c < t.cols; ++c) {
-        const int nibble = (c & 1) ? (q[c / 2] >> 4) : (q[c / 2] & 0xF);
-        const int v = nibble >= 8 ? nibble - 16 : nibble;
-        dst[c] = (t.offsets ? t.offsets[c] : 0.0f) + t.scales[c] * static_cast<float>(v);
+        dst[c] = (t.offsets ? t.offsets[c] : 0.0f) + t.scales[c] * static_cast<float>(detail::int4_at(q, c));
       }
       return;
     }

@@ -5,6 +5,7 @@
 #include <algorithm>
 
 #include "format/model_impl.h"
+#include "kernels/int8_rules.h"
 
 namespace lmm::detail {
 
@@ -86,12 +87,12 @@ void pack_float_network(const fb::Network* net, PackedNetwork* out, bool skip_ze
 void pack_int8_layer(const fb::Dense* d, PackedDenseI8& p, std::uint32_t block_panels) {
   const fb::ActivationQuant* q = d->input_quant();
   p.inputs = d->inputs();
-  p.inputs_padded = (d->inputs() + 3) / 4 * 4;
+  p.inputs_padded = (d->inputs() + kInt8Group - 1) / kInt8Group * kInt8Group;
   p.outputs = d->outputs();
   p.outputs_padded = pad_to_panel(d->outputs());
   p.activation = static_cast<Activation>(d->activation());
   p.input_scale = q->scale();
-  p.inverse_input_scale = 1.0f / q->scale();  // as the reference: one float32 division
+  p.inverse_input_scale = inverse_scale(q->scale());
   p.qmin = q->qmin();
   p.qmax = q->qmax();
   p.block_panels = block_panels;
@@ -108,11 +109,11 @@ void pack_int8_layer(const fb::Dense* d, PackedDenseI8& p, std::uint32_t block_p
     std::int32_t sum = 0;
     for (std::uint32_t i = 0; i < p.inputs; ++i) {
       const std::int8_t v = w[std::size_t(o) * p.inputs + i];
-      block[(std::size_t(i / 4) * width + k) * 4 + i % 4] = v;
+      block[(std::size_t(i / kInt8Group) * width + k) * kInt8Group + i % kInt8Group] = v;
       sum += v;
     }
     p.weight_sums[o] = sum;
-    p.scale[o] = d->weight()->scales()->Get(o) * q->scale();
+    p.scale[o] = combined_scale(d->weight()->scales()->Get(o), q->scale());
     p.bias[o] = d->bias()->Get(o);
   }
 }

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "format/model_impl.h"
+#include "kernels/int8_rules.h"
 
 namespace lmm {
 namespace {
@@ -47,11 +48,8 @@ std::vector<double> float_network(const fb::Network* net, Span<const float> inpu
   return v;
 }
 
-// The format's int8 arithmetic, every float operation rounded to float32 in this order (float32
-// layers among the int8 ones take and give float activations):
-//   q   = clamp(rint(v * (1 / s_in)), qmin, qmax)          (round half to even)
-//   acc = sum_i q_i * w_oi                                  (exact in int32)
-//   out = float(acc) * (s_w[o] * s_in) + bias[o]            (a product, then a sum)
+// The format's int8 arithmetic (kernels/int8_rules.h), every float operation rounded to float32
+// in its order (float32 layers among the int8 ones take and give float activations).
 std::vector<float> int8_network(const fb::Network* net, Span<const float> input) {
   std::vector<float> v(input.size());
   for (std::size_t i = 0; i < input.size(); ++i)
@@ -71,21 +69,17 @@ std::vector<float> int8_network(const fb::Network* net, Span<const float> input)
     }
     const fb::ActivationQuant* quant = d->input_quant();
     const float in_scale = quant->scale();
-    const float inv_scale = 1.0f / in_scale;
+    const float inv_scale = detail::inverse_scale(in_scale);
     std::vector<std::int32_t> q(d->inputs());
-    for (std::uint32_t i = 0; i < d->inputs(); ++i) {
-      const float r = std::nearbyint(v[i] * inv_scale);
-      const float clamped = std::min(std::max(r, float(quant->qmin())), float(quant->qmax()));
-      q[i] = static_cast<std::int32_t>(clamped);
-    }
+    for (std::uint32_t i = 0; i < d->inputs(); ++i)
+      q[i] = static_cast<std::int32_t>(detail::quantise(v[i], inv_scale, quant->qmin(), quant->qmax()));
     const std::int8_t* w = d->weight()->i8()->data();
     std::vector<float> next(d->outputs());
     for (std::uint32_t o = 0; o < d->outputs(); ++o) {
       std::int32_t acc = 0;
       for (std::uint32_t i = 0; i < d->inputs(); ++i) acc += q[i] * std::int32_t(w[std::size_t(o) * d->inputs() + i]);
-      const float combined = d->weight()->scales()->Get(o) * in_scale;
-      const float scaled = static_cast<float>(acc) * combined;
-      next[o] = activate_f32(scaled + d->bias()->Get(o), d->activation());
+      const float combined = detail::combined_scale(d->weight()->scales()->Get(o), in_scale);
+      next[o] = activate_f32(detail::dequantise(acc, combined, d->bias()->Get(o)), d->activation());
     }
     v = std::move(next);
   }

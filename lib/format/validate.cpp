@@ -6,6 +6,8 @@
 #include <string>
 
 #include "format/model_impl.h"
+#include "kernels/int8_rules.h"
+#include "util/half.h"
 
 namespace lmm::detail {
 namespace {
@@ -111,7 +113,7 @@ Status check_tensor(const fb::Tensor* t, const std::string& what, std::uint64_t 
     case fb::DType_F32: return check_finite_vector(t->f32(), what);
     case fb::DType_F16:
       for (std::uint64_t i = 0; i < expected; ++i)
-        if (((t->f16()->Get(static_cast<flatbuffers::uoffset_t>(i)) >> 10) & 0x1F) == 0x1F)
+        if (!half_is_finite(t->f16()->Get(static_cast<flatbuffers::uoffset_t>(i))))
           return invalid(what, ": value ", i, " is not finite");
       if (t->scales() || t->offsets()) return invalid(what, ": float16 data takes no scales or offsets");
       return Status::success();
@@ -123,8 +125,9 @@ Status check_tensor(const fb::Tensor* t, const std::string& what, std::uint64_t 
       if (!is_weight && per_row) return invalid(what, ": database scales must be per column");
       if (is_weight) {
         for (std::uint64_t i = 0; i < expected; ++i)
-          if (t->i8()->Get(static_cast<flatbuffers::uoffset_t>(i)) == -128)
-            return invalid(what, ": value ", i, " is -128; int8 weights are symmetric, in [-127, 127]");
+          if (t->i8()->Get(static_cast<flatbuffers::uoffset_t>(i)) < -kInt8Max)
+            return invalid(what, ": value ", i, " is ", -kInt8Max - 1, "; int8 weights are symmetric, in [", -kInt8Max,
+                           ", ", kInt8Max, "]");
       }
       return check_scales(t, per_row ? rows : cols, what);
     }
@@ -240,10 +243,11 @@ Status check_network(const fb::Network* net, NetworkInfo* info) {
     if (const fb::ActivationQuant* q = d->input_quant()) {
       if (!(std::isfinite(q->scale()) && q->scale() > 0.0f))
         return invalid(what, ": input activation scale is ", q->scale(), ", expected a positive finite number");
-      // Every kernel path takes |q| <= 127 (the maddubs paths multiply |q| by sign-adjusted
+      // Every kernel path takes |q| <= kInt8Max (the maddubs paths multiply |q| by sign-adjusted
       // weights, which must not overflow a signed byte).
-      if (q->qmin() < -127 || q->qmax() > 127 || q->qmin() >= q->qmax())
-        return invalid(what, ": input activation range [", q->qmin(), ", ", q->qmax(), "] is not inside [-127, 127]");
+      if (q->qmin() < -kInt8Max || q->qmax() > kInt8Max || q->qmin() >= q->qmax())
+        return invalid(what, ": input activation range [", q->qmin(), ", ", q->qmax(), "] is not inside [", -kInt8Max,
+                       ", ", kInt8Max, "]");
       layer.quantised_input = true;
       layer.input_scale = q->scale();
       layer.input_qmin = q->qmin();

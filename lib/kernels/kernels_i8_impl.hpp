@@ -41,10 +41,11 @@ struct OpsDefaults {
   static V load(const std::int8_t* p) noexcept {
     return xsimd::batch<std::int32_t, Arch>::load_aligned(reinterpret_cast<const std::int32_t*>(p));
   }
-  // The 4 input bytes at q in every lane.
+  // The kInt8Group (4) input bytes at q in every lane.
   static V broadcast4(const std::uint8_t* q) noexcept {
+    static_assert(kInt8Group == sizeof(std::int32_t), "a group of inputs is one int32 lane");
     std::int32_t v;
-    std::memcpy(&v, q, 4);
+    std::memcpy(&v, q, sizeof v);
     return xsimd::batch<std::int32_t, Arch>(v);
   }
 };
@@ -102,7 +103,7 @@ inline void epilogue(const PackedDenseI8& layer, typename Ops::V acc, std::uint3
 // (measured: 2.4 us against 2.1 us dense for the 59 -> 512 -> 338 network on AVX-512 VNNI).
 template <class Ops, int K>
 inline void single_block_i8(const PackedDenseI8& layer, std::uint32_t b, const std::uint8_t* q, float* out) noexcept {
-  constexpr std::size_t reg_bytes = std::size_t(Ops::L) * 4;
+  constexpr std::size_t reg_bytes = std::size_t(Ops::L) * kInt8Group;
   const std::size_t row = std::size_t(K) * reg_bytes;
   const std::int8_t* block = layer.block(b);
   typename Ops::V acc[K];
@@ -110,7 +111,7 @@ inline void single_block_i8(const PackedDenseI8& layer, std::uint32_t b, const s
   // The rows are read in order: the hardware prefetchers keep up (software prefetch measured slower).
   const std::uint32_t groups = layer.groups();
   for (std::uint32_t g = 0; g < groups; ++g) {
-    const typename Ops::V x = Ops::broadcast4(q + 4 * g);
+    const typename Ops::V x = Ops::broadcast4(q + kInt8Group * g);
     const std::int8_t* w = block + g * row;
     for (int k = 0; k < K; ++k) acc[k] = Ops::dot(acc[k], x, Ops::load(w + k * reg_bytes));
   }
@@ -133,9 +134,9 @@ inline void single_block_i8_any(int regs, const PackedDenseI8& layer, std::uint3
 template <class Ops, int ROWS, int REGS>
 inline void batch_tile_i8(const PackedDenseI8& layer, std::uint32_t b, std::uint32_t column, const std::uint8_t* q,
                           std::size_t q_stride, float* out, std::size_t out_stride) noexcept {
-  constexpr std::size_t reg_bytes = std::size_t(Ops::L) * 4;
-  const std::size_t row = std::size_t(layer.block_width(b)) * 4;
-  const std::int8_t* block = layer.block(b) + std::size_t(column) * 4;
+  constexpr std::size_t reg_bytes = std::size_t(Ops::L) * kInt8Group;
+  const std::size_t row = std::size_t(layer.block_width(b)) * kInt8Group;
+  const std::int8_t* block = layer.block(b) + std::size_t(column) * kInt8Group;
   typename Ops::V acc[ROWS][REGS];
   for (int r = 0; r < ROWS; ++r)
     for (int c = 0; c < REGS; ++c) acc[r][c] = Ops::zero();
@@ -143,7 +144,7 @@ inline void batch_tile_i8(const PackedDenseI8& layer, std::uint32_t b, std::uint
     typename Ops::V w[REGS];
     for (int c = 0; c < REGS; ++c) w[c] = Ops::load(block + g * row + c * reg_bytes);
     for (int r = 0; r < ROWS; ++r) {
-      const typename Ops::V x = Ops::broadcast4(q + r * q_stride + 4 * g);
+      const typename Ops::V x = Ops::broadcast4(q + r * q_stride + kInt8Group * g);
       for (int c = 0; c < REGS; ++c) acc[r][c] = Ops::dot(acc[r][c], x, w[c]);
     }
   }

@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "kernels/int8_rules.h"
 #include "lmm/model.h"
 #include "util/aligned.h"
 
@@ -58,14 +59,14 @@ struct PackedDenseI8 {
   std::uint32_t outputs = 0, outputs_padded = 0;
   Activation activation = Activation::None;
   float input_scale = 1.0f, inverse_input_scale = 1.0f;
-  int qmin = -127, qmax = 127;
+  int qmin = -kInt8Max, qmax = kInt8Max;
   std::uint32_t block_panels = 1;
   AlignedVector<std::int8_t> weights;
   AlignedVector<float> scale;               // [outputs_padded], 0 in the padding
   AlignedVector<float> bias;                // [outputs_padded]
   AlignedVector<std::int32_t> weight_sums;  // [outputs_padded]: sum_i w_oi, for inputs offset by 128
 
-  std::uint32_t groups() const noexcept { return inputs_padded / 4; }
+  std::uint32_t groups() const noexcept { return inputs_padded / kInt8Group; }
   std::uint32_t panel_count() const noexcept { return outputs_padded / kPanel; }
   std::uint32_t block_count() const noexcept { return (panel_count() + block_panels - 1) / block_panels; }
   std::uint32_t block_width(std::uint32_t b) const noexcept {
