@@ -6,10 +6,9 @@ endif()
 find_package(Eigen3 CONFIG QUIET)
 
 add_executable(lmm_bench bench_main.cpp peers.cpp limits_x86.cpp)
+# The suite reads a model's insides through the library's internal lib/format/inspect.h only.
 target_include_directories(lmm_bench PRIVATE ${PROJECT_SOURCE_DIR}/lib)
-target_include_directories(lmm_bench SYSTEM PRIVATE ${LMM_GENERATED_DIR})
-target_link_libraries(lmm_bench PRIVATE lmm::lmm lmm_flatbuffers benchmark::benchmark)
-add_dependencies(lmm_bench lmm_schema_cpp)
+target_link_libraries(lmm_bench PRIVATE lmm::lmm benchmark::benchmark)
 lmm_warnings(lmm_bench)
 # The peers get their best chance: -O3 and every instruction set of the build machine.
 # GCC 12 warns about _mm512_undefined_* in its own AVX-512 headers (a known false positive).

@@ -17,7 +17,7 @@
 #include <vector>
 
 #include "bench_config.h"
-#include "format/model_impl.h"
+#include "format/inspect.h"
 #include "limits.h"
 #include "lmm/lmm.h"
 #include "peers.h"
@@ -27,66 +27,72 @@ namespace {
 
 struct Options {
   std::string model, raw, holden, int8;
+  bool quick = false;
+  std::vector<char*> benchmark_args;  // argv[0] and what the suite does not take, for Google Benchmark
 };
 
 constexpr std::size_t kBatches[] = {1, 8, 64, 256, 1024};
+// --quick leaves the scalar path's batches above this out.
+constexpr std::size_t kQuickScalarMaxBatch = 64;
+// Database rows (random frames) the peers and the given-input cases cycle through.
+constexpr std::size_t kInputRows = 4096;
+// Rows the reference evaluates to count the multiply-adds a zero-skipping kernel does.
+constexpr std::size_t kSparsityRows = 512;
+// The Eigen peer's largest batch.
+constexpr std::size_t kEigenMaxBatch = 1024;
+constexpr unsigned kSeed = 42;
+
+[[noreturn]] void die(const std::string& message) {
+  std::fprintf(stderr, "lmm_bench: %s\n", message.c_str());
+  std::exit(1);
+}
 
 PlainNetwork plain_network(const Model& m, NetworkRole role) {
-  const fb::Network* net = m.impl().network_by_role[static_cast<int>(role)];
+  detail::FloatNetworkView net;
+  const Status s = detail::float_network_view(m, role, &net);
+  if (!s) die(s.message());
   PlainNetwork p;
-  for (const fb::Dense* d : *net->layers()) {
-    p.weights.emplace_back(d->weight()->f32()->begin(), d->weight()->f32()->end());
-    p.biases.emplace_back(d->bias()->begin(), d->bias()->end());
-    p.inputs.push_back(d->inputs());
-    p.outputs.push_back(d->outputs());
+  for (const detail::DenseView& d : net.layers) {
+    p.weights.emplace_back(d.weights.begin(), d.weights.end());
+    p.biases.emplace_back(d.bias.begin(), d.bias.end());
+    p.inputs.push_back(d.inputs);
+    p.outputs.push_back(d.outputs);
   }
-  p.in_mean.assign(net->input_mean()->begin(), net->input_mean()->end());
-  p.in_std.assign(net->input_std()->begin(), net->input_std()->end());
-  p.out_mean.assign(net->output_mean()->begin(), net->output_mean()->end());
-  p.out_std.assign(net->output_std()->begin(), net->output_std()->end());
+  p.in_mean.assign(net.input_mean.begin(), net.input_mean.end());
+  p.in_std.assign(net.input_std.begin(), net.input_std.end());
+  p.out_mean.assign(net.output_mean.begin(), net.output_mean.end());
+  p.out_std.assign(net.output_std.begin(), net.output_std.end());
   return p;
 }
 
 // Multiply-adds per pose actually done by a kernel that skips the zero inputs of layers after
-// a ReLU, measured on the given inputs (rows x inputs).
-double sparse_macs(const PlainNetwork& p, const std::vector<float>& inputs, std::size_t rows,
-                   double* nonzero_fraction) {
+// a ReLU, measured with the reference evaluator on the given inputs (rows x the network's inputs).
+double sparse_macs(const Model& m, const std::vector<float>& inputs, std::size_t rows, double* nonzero_fraction) {
+  const NetworkInfo& info = *m.network(NetworkRole::Decompressor);
+  const std::size_t width = info.inputs();
   double macs = 0.0, nz_sum = 0.0, nz_count = 0.0;
-  std::vector<double> v, next;
+  std::vector<std::vector<double>> act;
   for (std::size_t r = 0; r < rows; ++r) {
-    v.assign(p.inputs[0], 0.0);
-    for (std::size_t i = 0; i < p.inputs[0]; ++i)
-      v[i] = (double(inputs[r * p.inputs[0] + i]) - p.in_mean[i]) / p.in_std[i];
-    for (std::size_t l = 0; l < p.weights.size(); ++l) {
-      std::size_t active = p.inputs[l];
+    const Status s = detail::reference_float_activations(m, NetworkRole::Decompressor,
+                                                         Span<const float>(inputs.data() + r * width, width), &act);
+    if (!s) die(s.message());
+    for (std::size_t l = 0; l < info.layers.size(); ++l) {
+      const LayerInfo& layer = info.layers[l];
+      std::size_t active = layer.inputs;
       if (l > 0) {
-        active = static_cast<std::size_t>(std::count_if(v.begin(), v.end(), [](double x) { return x != 0.0; }));
-        nz_sum += double(active) / double(p.inputs[l]);
+        active =
+            static_cast<std::size_t>(std::count_if(act[l].begin(), act[l].end(), [](double x) { return x != 0.0; }));
+        nz_sum += double(active) / double(layer.inputs);
         nz_count += 1.0;
       }
-      macs += double(active) * double(p.outputs[l]);
-      next.assign(p.outputs[l], 0.0);
-      for (std::size_t o = 0; o < p.outputs[l]; ++o) {
-        double acc = p.biases[l][o];
-        for (std::size_t i = 0; i < p.inputs[l]; ++i) acc += double(p.weights[l][o * p.inputs[l] + i]) * v[i];
-        next[o] = (l + 1 < p.weights.size()) ? std::max(acc, 0.0) : acc;
-      }
-      v.swap(next);
+      macs += double(active) * double(layer.outputs);
     }
   }
   *nonzero_fraction = nz_count > 0 ? nz_sum / nz_count : 1.0;
   return macs / double(rows);
 }
 
-double dense_macs(const PlainNetwork& p) {
-  double macs = 0.0;
-  for (std::size_t l = 0; l < p.weights.size(); ++l) macs += double(p.inputs[l]) * double(p.outputs[l]);
-  return macs;
-}
-
-#if defined(__x86_64__)
-bool cpu_has(KernelPath p) { return kernel_path_available(p); }
-#endif
+double dense_macs(const Model& m) { return double(m.network(NetworkRole::Decompressor)->multiply_adds()); }
 
 void fail(benchmark::State& state, const Status& s) { state.SkipWithError(s.message().c_str()); }
 
@@ -95,6 +101,7 @@ struct Suite {
   std::map<std::string, std::unique_ptr<Model>> models;  // key: path name (+ "/dense")
   std::unique_ptr<Model> raw;
   std::unique_ptr<Model> holden;
+  const Model* model = nullptr;  // the float32 model on the scalar path
   std::vector<std::uint32_t> random_frames, sequential_frames;
   std::vector<float> x_rows, z_rows, holden_inputs;  // database rows of random frames, for the peers
   std::size_t rows = 0;
@@ -112,10 +119,7 @@ std::unique_ptr<Model> load(const std::string& path, KernelPath kp, bool skip) {
   o.kernel_path = kp;
   o.skip_zero_inputs = skip;
   auto m = Model::load_file(path, o);
-  if (!m) {
-    std::fprintf(stderr, "lmm_bench: %s\n", m.status().message().c_str());
-    std::exit(1);
-  }
+  if (!m) die(m.status().message());
   return std::make_unique<Model>(std::move(*m));
 }
 
@@ -141,13 +145,14 @@ void raw_lookup(benchmark::State& state, bool random) {
 
 void raw_copy(benchmark::State& state) {
   const Model& raw = *g->raw;
-  const detail::TensorView& t = raw.impl().db_y;
-  const float* base = static_cast<const float*>(t.data);
-  std::vector<float> y(raw.pose_size());
+  const Span<const float> rows = detail::database_y_f32(raw);
+  if (rows.size() == 0) return fail(state, Status(ErrorCode::MissingData, "--raw has no float32 y"));
+  const std::size_t cols = raw.pose_size();
+  std::vector<float> y(cols);
   std::size_t k = 0;
   for (auto _ : state) {
     const std::uint32_t f = g->random_frames[k++ % g->random_frames.size()];
-    std::memcpy(y.data(), base + std::size_t(f) * t.cols, t.cols * sizeof(float));
+    std::memcpy(y.data(), rows.data() + std::size_t(f) * cols, cols * sizeof(float));
     benchmark::DoNotOptimize(y.data());
     benchmark::ClobberMemory();
   }
@@ -243,43 +248,92 @@ void peer_eigen(benchmark::State& state, EigenPeer* peer, const std::vector<floa
   state.counters["macs_per_pose"] = macs;
 }
 
+constexpr std::int64_t kLimitRounds = 1 << 16;  // per iteration of a limit case
+
 template <class Fn>
 void limit_case(benchmark::State& state, Fn fn, std::int64_t macs_per_round, const char* unit) {
-  const std::int64_t rounds = 1 << 16;
-  for (auto _ : state) benchmark::DoNotOptimize(fn(rounds));
-  state.counters[unit] = benchmark::Counter(double(state.iterations()) * double(rounds) * double(macs_per_round),
+  for (auto _ : state) benchmark::DoNotOptimize(fn(kLimitRounds));
+  state.counters[unit] = benchmark::Counter(double(state.iterations()) * double(kLimitRounds) * double(macs_per_round),
                                             benchmark::Counter::kIsRate);
 }
 
 #if defined(__x86_64__)
+// Each bandwidth iteration reads about this many bytes (whole passes over its buffer).
+constexpr std::size_t kBandwidthBytesPerIteration = std::size_t(64) << 20;
+constexpr std::size_t kBandwidthSmallBuffer = std::size_t(16) << 10;  // inside L1
+constexpr std::size_t kBandwidthLargeBuffer = std::size_t(8) << 20;   // beyond L2
+constexpr std::size_t kBandwidthSlackFloats = 64;                     // allocated past the largest buffer
+
 void bandwidth_case(benchmark::State& state, std::size_t bytes) {
   const std::size_t floats = bytes / sizeof(float);
-  const std::int64_t passes = std::max<std::int64_t>(1, std::int64_t((64u << 20) / bytes));
+  const std::int64_t passes = std::max<std::int64_t>(1, std::int64_t(kBandwidthBytesPerIteration / bytes));
   const float* data = g->bandwidth_buffer.data();
   read_bandwidth(data, floats, 1);  // warm the caches
   for (auto _ : state) benchmark::DoNotOptimize(read_bandwidth(data, floats, passes));
+  const std::size_t read = floats / kBandwidthChunkFloats * kBandwidthChunkFloats * sizeof(float);
   state.counters["bytes_per_second"] =
-      benchmark::Counter(double(state.iterations()) * double(passes) * double(floats / 128 * 128 * sizeof(float)),
-                         benchmark::Counter::kIsRate);
+      benchmark::Counter(double(state.iterations()) * double(passes) * double(read), benchmark::Counter::kIsRate);
   state.counters["buffer_bytes"] = double(bytes);
+}
+
+// The machine's limits: each the peak of one instruction, registered when the CPU runs the path
+// `needs`, and the bound report.py puts the cases of the paths in `bounds` against (it reads
+// which from the results' context, kernel_path_limits).
+template <class Fn>
+struct Limit {
+  const char* name;  // limit/<kind>/<name>
+  KernelPath needs;
+  Fn fn;
+  std::int64_t macs_per_round;
+  std::vector<KernelPath> bounds;
+};
+using FmaFn = float (*)(std::int64_t);
+using DotFn = std::int32_t (*)(std::int64_t);
+
+const Limit<FmaFn> kFmaLimits[] = {
+    {"avx512", KernelPath::AVX512, &fma_peak_avx512, kLimitMacsAvx512, {KernelPath::AVX512}},
+    {"avx2", KernelPath::AVX2, &fma_peak_avx2, kLimitMacsAvx2, {KernelPath::AVX2}},
+    {"sse", KernelPath::SSE2, &fma_peak_sse, kLimitMacsSse, {KernelPath::Scalar, KernelPath::SSE2, KernelPath::SSE41}},
+};
+const Limit<DotFn> kDotLimits[] = {
+    {"vnni512", KernelPath::AVX512VNNI, &dot_peak_vnni512, kLimitMacsVnni512, {KernelPath::AVX512VNNI}},
+    {"vnni256", KernelPath::AVX512VNNI, &dot_peak_vnni256, kLimitMacsVnni256, {KernelPath::AVXVNNI}},
+    {"avx512bw_maddubs", KernelPath::AVX512, &dot_peak_avx512bw_maddubs, kLimitMacsMaddubs512, {KernelPath::AVX512}},
+    {"avx2_maddubs", KernelPath::AVX2, &dot_peak_avx2_maddubs, kLimitMacsMaddubs, {KernelPath::AVX2}},
+};
+
+// Registers the limits this CPU runs; returns "lmm/<path>=limit/fma/<name> lmm_int8/<path>=...".
+std::string register_limits(double macs_dense) {
+  std::string bounds;
+  const auto add = [&bounds](const char* cases, const std::string& limit, const std::vector<KernelPath>& paths) {
+    for (KernelPath p : paths)
+      bounds += std::string(bounds.empty() ? "" : " ") + cases + "/" + kernel_path_name(p) + "=" + limit;
+  };
+  for (const Limit<FmaFn>& l : kFmaLimits) {
+    if (!kernel_path_available(l.needs)) continue;
+    const std::string name = std::string("limit/fma/") + l.name;
+    benchmark::RegisterBenchmark(name.c_str(), limit_case<FmaFn>, l.fn, l.macs_per_round, "macs_per_second");
+    add("lmm", name, l.bounds);
+  }
+  for (const Limit<DotFn>& l : kDotLimits) {
+    if (!kernel_path_available(l.needs)) continue;
+    const std::string name = std::string("limit/int8/") + l.name;
+    benchmark::RegisterBenchmark(name.c_str(), limit_case<DotFn>, l.fn, l.macs_per_round, "macs_per_second");
+    add("lmm_int8", name, l.bounds);
+  }
+  if (kernel_path_available(KernelPath::AVX512)) {  // read_bandwidth is AVX-512 code
+    const std::size_t weight_bytes_f32 = static_cast<std::size_t>(macs_dense) * sizeof(float);
+    const std::size_t sizes[] = {kBandwidthSmallBuffer, weight_bytes_f32 / 4, weight_bytes_f32, kBandwidthLargeBuffer};
+    g->bandwidth_buffer.assign(kBandwidthLargeBuffer / sizeof(float) + kBandwidthSlackFloats, 1.0f);
+    for (std::size_t b : sizes)
+      benchmark::RegisterBenchmark(("limit/read_bandwidth/" + std::to_string(b)).c_str(), bandwidth_case, b);
+  }
+  return bounds;
 }
 #endif
 
-void register_all(bool quick) {
+void register_lmm(const std::vector<KernelPath>& paths, bool quick, double macs_sparse, double macs_dense) {
   Suite& s = *g;
-  std::vector<KernelPath> paths;
-  for (KernelPath p : available_kernel_paths())
-    if (p != KernelPath::AVXVNNI && p != KernelPath::AVX512VNNI && p != KernelPath::NEONDOT) paths.push_back(p);
-  double nz = 1.0;
-  const double macs_sparse = sparse_macs(s.net, s.peer_inputs, std::min<std::size_t>(s.rows, 512), &nz);
-  const double macs_dense = dense_macs(s.net);
-  std::printf(
-      "decompressor: %.0f multiply-adds dense, %.0f when skipping zero inputs (%.1f%% of hidden inputs non-zero)\n",
-      macs_dense, macs_sparse, 100.0 * nz);
-
-  benchmark::RegisterBenchmark("raw_lookup/sequential", raw_lookup, false);
-  benchmark::RegisterBenchmark("raw_lookup/random", raw_lookup, true);
-  benchmark::RegisterBenchmark("raw_copy_y/random", raw_copy);
   for (KernelPath p : paths) {
     const std::string name = kernel_path_name(p);
     const Model* sparse = s.models.at(name).get();
@@ -288,12 +342,16 @@ void register_all(bool quick) {
     benchmark::RegisterBenchmark(("lmm/" + name + "/single_dense").c_str(), lmm_single, dense, false, macs_dense);
     benchmark::RegisterBenchmark(("lmm/" + name + "/single+decode").c_str(), lmm_single, sparse, true, macs_sparse);
     for (std::size_t n : kBatches) {
-      if (quick && p == KernelPath::Scalar && n > 64) continue;
+      if (quick && p == KernelPath::Scalar && n > kQuickScalarMaxBatch) continue;
       // One row goes through the single-pose kernel, which skips zero inputs.
       benchmark::RegisterBenchmark(("lmm/" + name + "/batch/" + std::to_string(n)).c_str(), lmm_batch, sparse, n,
                                    n == 1 ? macs_sparse : macs_dense);
     }
   }
+}
+
+void register_peers(double macs_sparse, double macs_dense) {
+  Suite& s = *g;
   const std::size_t in = s.net.inputs.front(), out = s.net.outputs.back();
   benchmark::RegisterBenchmark("peer/holden_loop/single", peer_loop, s.holden_loop.get(), &s.peer_inputs, in, out,
                                macs_sparse);
@@ -305,131 +363,129 @@ void register_all(bool quick) {
         benchmark::RegisterBenchmark(("peer/eigen/batch/" + std::to_string(n)).c_str(), peer_eigen, s.eigen.get(),
                                      &s.peer_inputs, in, out, n, macs_dense);
   }
-  if (!s.options.int8.empty()) {
-    // int8 kernels differ on every path (VNNI, AVX-VNNI, maddubs, ...): all of them.
-    const double groups_dense = macs_dense;
-    for (KernelPath p : available_kernel_paths()) {
-      const std::string name = kernel_path_name(p);
-      const Model* sparse = s.models.at("int8/" + name).get();
-      benchmark::RegisterBenchmark(("lmm_int8/" + name + "/single").c_str(), lmm_single, sparse, false, groups_dense);
-      for (std::size_t n : kBatches) {
-        if (quick && p == KernelPath::Scalar && n > 64) continue;
-        benchmark::RegisterBenchmark(("lmm_int8/" + name + "/batch/" + std::to_string(n)).c_str(), lmm_batch, sparse, n,
-                                     groups_dense);
-      }
+}
+
+void register_int8(bool quick, double macs_dense) {
+  Suite& s = *g;
+  // int8 kernels differ on every path (VNNI, AVX-VNNI, maddubs, ...): all of them.
+  for (KernelPath p : available_kernel_paths()) {
+    const std::string name = kernel_path_name(p);
+    const Model* sparse = s.models.at("int8/" + name).get();
+    benchmark::RegisterBenchmark(("lmm_int8/" + name + "/single").c_str(), lmm_single, sparse, false, macs_dense);
+    for (std::size_t n : kBatches) {
+      if (quick && p == KernelPath::Scalar && n > kQuickScalarMaxBatch) continue;
+      benchmark::RegisterBenchmark(("lmm_int8/" + name + "/batch/" + std::to_string(n)).c_str(), lmm_batch, sparse, n,
+                                   macs_dense);
     }
   }
-  if (s.holden) {
-    double hnz = 1.0;
-    const double h_sparse = sparse_macs(s.holden_net, s.holden_inputs, 512, &hnz);
-    const double h_dense = dense_macs(s.holden_net);
-    std::printf("reference network: %.0f multiply-adds dense, %.0f skipping zeros (%.1f%% non-zero)\n", h_dense,
-                h_sparse, 100 * hnz);
-    for (KernelPath p : paths) {
-      const std::string name = kernel_path_name(p);
-      const Model* m = s.models.at("holden/" + name).get();
-      benchmark::RegisterBenchmark(("holden_net/lmm/" + name + "/single").c_str(), lmm_given, m, &s.holden_inputs,
-                                   h_sparse);
-    }
-    const std::size_t hin = s.holden_net.inputs.front(), hout = s.holden_net.outputs.back();
-    benchmark::RegisterBenchmark("holden_net/peer/holden_loop/single", peer_loop, s.holden_loop_ref.get(),
-                                 &s.holden_inputs, hin, hout, h_sparse);
-    if (EigenPeer::available())
-      benchmark::RegisterBenchmark("holden_net/peer/eigen/single", peer_eigen, s.eigen_ref.get(), &s.holden_inputs, hin,
-                                   hout, std::size_t(1), h_dense);
+}
+
+void register_holden(const std::vector<KernelPath>& paths) {
+  Suite& s = *g;
+  double hnz = 1.0;
+  const double h_sparse = sparse_macs(*s.holden, s.holden_inputs, kSparsityRows, &hnz);
+  const double h_dense = dense_macs(*s.holden);
+  std::printf("reference network: %.0f multiply-adds dense, %.0f skipping zeros (%.1f%% non-zero)\n", h_dense, h_sparse,
+              100 * hnz);
+  for (KernelPath p : paths) {
+    const std::string name = kernel_path_name(p);
+    const Model* m = s.models.at("holden/" + name).get();
+    benchmark::RegisterBenchmark(("holden_net/lmm/" + name + "/single").c_str(), lmm_given, m, &s.holden_inputs,
+                                 h_sparse);
   }
+  const std::size_t hin = s.holden_net.inputs.front(), hout = s.holden_net.outputs.back();
+  benchmark::RegisterBenchmark("holden_net/peer/holden_loop/single", peer_loop, s.holden_loop_ref.get(),
+                               &s.holden_inputs, hin, hout, h_sparse);
+  if (EigenPeer::available())
+    benchmark::RegisterBenchmark("holden_net/peer/eigen/single", peer_eigen, s.eigen_ref.get(), &s.holden_inputs, hin,
+                                 hout, std::size_t(1), h_dense);
+}
+
+// Registers every case; returns the limits' bounds for the context (register_limits).
+std::string register_all() {
+  Suite& s = *g;
+  // The float cases run on the paths with float kernels of their own (not the int8-only ones).
+  std::vector<KernelPath> paths;
+  for (KernelPath p : available_kernel_paths())
+    if (detail::kernel_path_has_own_float_kernels(p)) paths.push_back(p);
+  double nz = 1.0;
+  const double macs_sparse = sparse_macs(*s.model, s.peer_inputs, std::min(s.rows, kSparsityRows), &nz);
+  const double macs_dense = dense_macs(*s.model);
+  std::printf(
+      "decompressor: %.0f multiply-adds dense, %.0f when skipping zero inputs (%.1f%% of hidden inputs non-zero)\n",
+      macs_dense, macs_sparse, 100.0 * nz);
+
+  benchmark::RegisterBenchmark("raw_lookup/sequential", raw_lookup, false);
+  benchmark::RegisterBenchmark("raw_lookup/random", raw_lookup, true);
+  benchmark::RegisterBenchmark("raw_copy_y/random", raw_copy);
+  register_lmm(paths, s.options.quick, macs_sparse, macs_dense);
+  register_peers(macs_sparse, macs_dense);
+  if (!s.options.int8.empty()) register_int8(s.options.quick, macs_dense);
+  if (s.holden) register_holden(paths);
 #if defined(__x86_64__)
-  if (cpu_has(KernelPath::AVX512))
-    benchmark::RegisterBenchmark("limit/fma/avx512", limit_case<float (*)(std::int64_t)>, &fma_peak_avx512,
-                                 kLimitMacsAvx512, "macs_per_second");
-  if (cpu_has(KernelPath::AVX2))
-    benchmark::RegisterBenchmark("limit/fma/avx2", limit_case<float (*)(std::int64_t)>, &fma_peak_avx2, kLimitMacsAvx2,
-                                 "macs_per_second");
-  benchmark::RegisterBenchmark("limit/fma/sse", limit_case<float (*)(std::int64_t)>, &fma_peak_sse, kLimitMacsSse,
-                               "macs_per_second");
-  if (cpu_has(KernelPath::AVX512VNNI)) {
-    benchmark::RegisterBenchmark("limit/int8/vnni512", limit_case<std::int32_t (*)(std::int64_t)>, &dot_peak_vnni512,
-                                 kLimitMacsVnni512, "macs_per_second");
-    benchmark::RegisterBenchmark("limit/int8/vnni256", limit_case<std::int32_t (*)(std::int64_t)>, &dot_peak_vnni256,
-                                 kLimitMacsVnni256, "macs_per_second");
-  }
-  if (cpu_has(KernelPath::AVX512))
-    benchmark::RegisterBenchmark("limit/int8/avx512bw_maddubs", limit_case<std::int32_t (*)(std::int64_t)>,
-                                 &dot_peak_avx512bw_maddubs, kLimitMacsMaddubs512, "macs_per_second");
-  if (cpu_has(KernelPath::AVX2))
-    benchmark::RegisterBenchmark("limit/int8/avx2_maddubs", limit_case<std::int32_t (*)(std::int64_t)>,
-                                 &dot_peak_avx2_maddubs, kLimitMacsMaddubs, "macs_per_second");
-  if (cpu_has(KernelPath::AVX512)) {
-    const std::size_t weight_bytes_f32 = static_cast<std::size_t>(macs_dense) * 4;
-    const std::size_t sizes[] = {16u << 10, weight_bytes_f32 / 4, weight_bytes_f32, 8u << 20};
-    s.bandwidth_buffer.assign((8u << 20) / sizeof(float) + 64, 1.0f);
-    for (std::size_t b : sizes)
-      benchmark::RegisterBenchmark(("limit/read_bandwidth/" + std::to_string(b)).c_str(), bandwidth_case, b);
-  }
+  return register_limits(macs_dense);
+#else
+  return std::string();
 #endif
 }
 
-}  // namespace
-}  // namespace lmm::bench
+// ---- main: parse, load and check, prepare, run -------------------------------------------
 
-int main(int argc, char** argv) {
-  using namespace lmm;
-  using namespace lmm::bench;
-  Suite suite;
-  g = &suite;
-  bool quick = false;
-  std::vector<char*> rest{argv[0]};
+constexpr const char* kUsage =
+    "usage: lmm_bench --model model.lmm --raw raw.lmm [--int8 model_int8.lmm] [--holden holden.lmm] [--quick]\n"
+    "                 [benchmark flags]\n";
+
+// false when the suite only printed its help.
+bool parse(int argc, char** argv, Options* o) {
+  o->benchmark_args = {argv[0]};
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
     if ((a == "--model" || a == "--raw" || a == "--holden" || a == "--int8") && i + 1 < argc) {
-      (a == "--model"  ? suite.options.model
-       : a == "--raw"  ? suite.options.raw
-       : a == "--int8" ? suite.options.int8
-                       : suite.options.holden) = argv[++i];
+      (a == "--model" ? o->model : a == "--raw" ? o->raw : a == "--int8" ? o->int8 : o->holden) = argv[++i];
     } else if (a == "--quick") {
-      quick = true;
+      o->quick = true;
     } else if (a == "--help" || a == "-h") {
-      std::printf(
-          "usage: lmm_bench --model model.lmm --raw raw.lmm [--int8 model_int8.lmm] [--holden holden.lmm] [--quick]\n"
-          "                 [benchmark flags]\n"
-          "  --model  a float32 model (its network also runs the peers); --int8 the same network quantised\n");
+      std::printf("%s  --model  a float32 model (its network also runs the peers); --int8 the same network quantised\n",
+                  kUsage);
       benchmark::Initialize(&argc, argv);
-      return 0;
+      return false;
     } else {
-      rest.push_back(argv[i]);
+      o->benchmark_args.push_back(argv[i]);
     }
   }
-  if (suite.options.model.empty() || suite.options.raw.empty()) {
-    std::fprintf(stderr, "usage: lmm_bench --model model.lmm --raw raw.lmm [--holden holden.lmm] [benchmark flags]\n");
-    return 2;
-  }
+  return true;
+}
+
+// Loads every model on every available path; exits with a message when they do not fit together.
+void load_and_check(Suite& suite) {
+  const Options& o = suite.options;
   for (KernelPath p : available_kernel_paths()) {
-    suite.models[kernel_path_name(p)] = load(suite.options.model, p, true);
-    suite.models[std::string(kernel_path_name(p)) + "/dense"] = load(suite.options.model, p, false);
-    if (!suite.options.holden.empty())
-      suite.models[std::string("holden/") + kernel_path_name(p)] = load(suite.options.holden, p, true);
-    if (!suite.options.int8.empty()) {
-      suite.models[std::string("int8/") + kernel_path_name(p)] = load(suite.options.int8, p, true);
-    }
+    const std::string name = kernel_path_name(p);
+    suite.models[name] = load(o.model, p, true);
+    suite.models[name + "/dense"] = load(o.model, p, false);
+    if (!o.holden.empty()) suite.models["holden/" + name] = load(o.holden, p, true);
+    if (!o.int8.empty()) suite.models["int8/" + name] = load(o.int8, p, true);
   }
-  suite.raw = load(suite.options.raw, KernelPath::Scalar, true);
-  const Model& m = *suite.models.at("scalar");
-  if (m.network(NetworkRole::Decompressor) == nullptr || m.network(NetworkRole::Decompressor)->has_int8_layers()) {
-    std::fprintf(stderr, "lmm_bench: --model must be a float32 model (give an int8 one with --int8)\n");
-    return 1;
-  }
-  if (m.database().frames != suite.raw->database().frames || m.pose_size() != suite.raw->pose_size()) {
-    std::fprintf(stderr, "lmm_bench: %s and %s are not the same database\n", suite.options.model.c_str(),
-                 suite.options.raw.c_str());
-    return 1;
-  }
+  suite.raw = load(o.raw, KernelPath::Scalar, true);
+  suite.model = suite.models.at(kernel_path_name(KernelPath::Scalar)).get();
+  const Model& m = *suite.model;
+  if (m.network(NetworkRole::Decompressor) == nullptr || m.network(NetworkRole::Decompressor)->has_int8_layers())
+    die("--model must be a float32 model (give an int8 one with --int8)");
+  if (m.database().frames != suite.raw->database().frames || m.pose_size() != suite.raw->pose_size())
+    die(o.model + " and " + o.raw + " are not the same database");
+  if (!o.holden.empty()) suite.holden = load(o.holden, KernelPath::Scalar, true);
+}
+
+// The frames and inputs the cases cycle through, and the peers.
+void prepare(Suite& suite) {
+  const Model& m = *suite.model;
   const std::uint32_t frames = m.database().frames;
-  std::mt19937 rng(42);
+  std::mt19937 rng(kSeed);
   suite.sequential_frames.resize(frames);
   std::iota(suite.sequential_frames.begin(), suite.sequential_frames.end(), 0u);
   suite.random_frames = suite.sequential_frames;
   std::shuffle(suite.random_frames.begin(), suite.random_frames.end(), rng);
-  suite.rows = std::min<std::size_t>(frames, 4096);
+  suite.rows = std::min<std::size_t>(frames, kInputRows);
   const std::size_t xs = m.feature_size(), zs = m.latent_size();
   suite.peer_inputs.resize(suite.rows * (xs + zs));
   for (std::size_t r = 0; r < suite.rows; ++r) {
@@ -438,33 +494,53 @@ int main(int argc, char** argv) {
   }
   suite.net = plain_network(m, NetworkRole::Decompressor);
   suite.holden_loop = std::make_unique<HoldenLoop>(suite.net);
-  suite.eigen = std::make_unique<EigenPeer>(suite.net, 1024);
-  if (!suite.options.holden.empty()) {
-    suite.holden = load(suite.options.holden, KernelPath::Scalar, true);
+  suite.eigen = std::make_unique<EigenPeer>(suite.net, kEigenMaxBatch);
+  if (suite.holden) {
     suite.holden_net = plain_network(*suite.holden, NetworkRole::Decompressor);
     // The reference network takes normalised features and a latent: unit normal inputs.
+    const std::size_t width = suite.holden_net.inputs.front();
     std::normal_distribution<float> unit(0.0f, 1.0f);
-    suite.holden_inputs.resize(4096 * suite.holden_net.inputs.front());
+    suite.holden_inputs.resize(kInputRows * width);
     for (float& v : suite.holden_inputs) v = unit(rng);
     for (std::size_t i = 0; i < suite.holden_inputs.size(); ++i) {
-      const std::size_t c = i % suite.holden_net.inputs.front();
+      const std::size_t c = i % width;
       suite.holden_inputs[i] = suite.holden_net.in_mean[c] + suite.holden_inputs[i] * suite.holden_net.in_std[c];
     }
     suite.holden_loop_ref = std::make_unique<HoldenLoop>(suite.holden_net);
     suite.eigen_ref = std::make_unique<EigenPeer>(suite.holden_net, 1);
   }
-  register_all(quick);
-  int n = static_cast<int>(rest.size());
-  benchmark::Initialize(&n, rest.data());
+}
+
+// Runs the registered cases; the context records what the results were measured on.
+void run(Suite& suite, const std::string& limit_bounds) {
+  std::vector<char*>& args = suite.options.benchmark_args;
+  int n = static_cast<int>(args.size());
+  benchmark::Initialize(&n, args.data());
   benchmark::AddCustomContext("model", suite.options.model);
   benchmark::AddCustomContext("raw", suite.options.raw);
-  benchmark::AddCustomContext("kernel_paths", [] {
-    std::string s;
-    for (KernelPath p : available_kernel_paths()) s += std::string(s.empty() ? "" : " ") + kernel_path_name(p);
-    return s;
-  }());
+  std::string paths;
+  for (KernelPath p : available_kernel_paths()) paths += std::string(paths.empty() ? "" : " ") + kernel_path_name(p);
+  benchmark::AddCustomContext("kernel_paths", paths);
+  benchmark::AddCustomContext("kernel_path_limits", limit_bounds);
   benchmark::AddCustomContext("lmm_flags", LMM_BENCH_FLAGS);
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();
+}
+
+}  // namespace
+}  // namespace lmm::bench
+
+int main(int argc, char** argv) {
+  using namespace lmm::bench;
+  Suite suite;
+  g = &suite;
+  if (!parse(argc, argv, &suite.options)) return 0;
+  if (suite.options.model.empty() || suite.options.raw.empty()) {
+    std::fprintf(stderr, "%s", kUsage);
+    return 2;
+  }
+  load_and_check(suite);
+  prepare(suite);
+  run(suite, register_all());
   return 0;
 }

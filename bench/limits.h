@@ -16,7 +16,9 @@ std::int32_t dot_peak_vnni512(std::int64_t iterations);
 std::int32_t dot_peak_vnni256(std::int64_t iterations);
 std::int32_t dot_peak_avx2_maddubs(std::int64_t iterations);
 std::int32_t dot_peak_avx512bw_maddubs(std::int64_t iterations);
+// Reads data[0 .. floats) `passes` times, in whole chunks of kBandwidthChunkFloats (64-byte aligned).
 float read_bandwidth(const float* data, std::size_t floats, std::int64_t passes);
+constexpr std::size_t kBandwidthChunkFloats = 128;
 
 // Per round: 12 accumulators x lanes.
 constexpr std::int64_t kFmaAccumulators = 12;

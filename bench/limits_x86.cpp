@@ -143,7 +143,7 @@ __attribute__((target("avx512f,avx512bw"))) std::int32_t dot_peak_avx512bw_maddu
 __attribute__((target("avx512f"))) float read_bandwidth(const float* data, std::size_t floats, std::int64_t passes) {
   __m512 s0 = _mm512_setzero_ps(), s1 = s0, s2 = s0, s3 = s0, s4 = s0, s5 = s0, s6 = s0, s7 = s0;
   for (std::int64_t p = 0; p < passes; ++p) {
-    for (std::size_t i = 0; i + 128 <= floats; i += 128) {
+    for (std::size_t i = 0; i + kBandwidthChunkFloats <= floats; i += kBandwidthChunkFloats) {
       s0 = _mm512_add_ps(s0, _mm512_load_ps(data + i));
       s1 = _mm512_add_ps(s1, _mm512_load_ps(data + i + 16));
       s2 = _mm512_add_ps(s2, _mm512_load_ps(data + i + 32));

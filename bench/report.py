@@ -16,11 +16,13 @@ import sys
 import time
 from pathlib import Path
 
-FMA_LIMIT_OF_PATH = {"scalar": "sse", "sse2": "sse", "sse4.1": "sse", "avx2": "avx2", "avx512": "avx512",
-                     "neon": None}
-# The int8 instruction each int8 path is built on (scalar and SSE: no probe).
-DOT_LIMIT_OF_PATH = {"avx512vnni": "vnni512", "avxvnni": "vnni256", "avx512": "avx512bw_maddubs",
-                     "avx2": "avx2_maddubs"}
+
+
+def limit_of_path(ctx: dict) -> dict:
+    """"lmm/<path>" or "lmm_int8/<path>" -> the limit case of the instruction that path's kernels are
+    built on, as the suite recorded it (context kernel_path_limits); paths without one are absent."""
+    pairs = (item.split("=", 1) for item in ctx.get("kernel_path_limits", "").split())
+    return {cases: limit for cases, limit in pairs}
 
 
 def run_bench(args, out: Path) -> dict:
@@ -117,6 +119,7 @@ def report(bench: dict, mem: dict, args, out: Path) -> str:
     ctx = bench["context"]
     fma = {k.split("/")[-1]: v["counters"]["macs_per_second"] for k, v in c.items() if k.startswith("limit/fma/")}
     dot = {k.split("/")[-1]: v["counters"]["macs_per_second"] for k, v in c.items() if k.startswith("limit/int8/")}
+    limits = limit_of_path(ctx)
     bw = {int(k.split("/")[-1]): v["counters"]["bytes_per_second"] for k, v in c.items() if k.startswith("limit/read_bandwidth/")}
     raw_ns = c.get("raw_lookup/random", {}).get("ns_per_pose")
     peer_ns = c.get("peer/holden_loop/single", {}).get("ns_per_pose")
@@ -127,13 +130,15 @@ def report(bench: dict, mem: dict, args, out: Path) -> str:
             return None, None
         parts = name.split("/")
         if parts[0] == "lmm_int8":
-            peak = dot.get(DOT_LIMIT_OF_PATH.get(parts[1], ""))
+            limit = limits.get(f"lmm_int8/{parts[1]}")
+            peak = c[limit]["counters"]["macs_per_second"] if limit in c else None
             bytes_per_weight = 1
+        elif "lmm" in parts:
+            limit = limits.get(f"lmm/{parts[parts.index('lmm') + 1]}")
+            peak = c[limit]["counters"]["macs_per_second"] if limit in c else None
+            bytes_per_weight = 4
         else:
-            isa = "avx512"  # peers are built -march=native
-            if parts[0] in ("lmm", "holden_net") and "lmm" in parts:
-                isa = FMA_LIMIT_OF_PATH.get(parts[parts.index("lmm") + 1], None)
-            peak = fma.get(isa) if isa else None
+            peak = max(fma.values(), default=None)  # peers are built -march=native: the widest FMA
             bytes_per_weight = 4
         arith = v["macs"] / peak * 1e9 if peak else None
         bw_case = bw.get(min(bw, key=lambda b: abs(b - v["macs"] * bytes_per_weight))) if bw else None

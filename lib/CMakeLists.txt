@@ -10,6 +10,7 @@ add_library(lmm STATIC
   format/validate.cpp
   format/pack.cpp
   format/reference.cpp
+  format/inspect.cpp
   kernels/dispatch.cpp
   decompress.cpp
   pose/pose.cpp)

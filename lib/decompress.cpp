@@ -8,7 +8,7 @@
 #include <new>
 #include <string>
 
-#include "format/model_impl.h"
+#include "format/model_access.h"
 #include "kernels/int8_rules.h"
 #include "util/half.h"
 
@@ -33,7 +33,7 @@ struct WorkspaceAccess {
 void Workspace::Free::operator()(void* p) const noexcept { std::free(p); }
 
 Workspace::Workspace(const Model& model, std::size_t max_batch) noexcept {
-  const Model::Impl& m = model.impl();
+  const Model::Impl& m = detail::ModelAccess::impl(model);
   std::size_t width = detail::kPanel, inputs = detail::kPanel;
   for (const auto& p : m.packed) {
     if (!p) continue;
@@ -87,7 +87,7 @@ Status check_workspace(Workspace& workspace, const detail::PackedNetwork& net) {
 
 // The packed network of `role` (float32, int8 or both kinds of layer), or MissingData.
 Result<const detail::PackedNetwork*> runnable_network(const Model& model, NetworkRole role) {
-  const Model::Impl& m = model.impl();
+  const Model::Impl& m = detail::ModelAccess::impl(model);
   if (!m.network_by_role[static_cast<int>(role)])
     return bad(ErrorCode::MissingData, m.name + ": has no " + network_role_name(role));
   return m.packed_network(role);
@@ -197,7 +197,7 @@ Status decompress(const Model& model, Span<const float> x, Span<const float> z, 
 Status decompress_batch(const Model& model, std::size_t rows, Span<const float> x, Span<const float> z,
                         Workspace& workspace, Span<float> y) {
   const detail::WorkspaceAccess ws(workspace);
-  const Model::Impl& m = model.impl();
+  const Model::Impl& m = detail::ModelAccess::impl(model);
   auto net = runnable_network(model, NetworkRole::Decompressor);
   if (!net) return net.status();
   const std::size_t xs = m.x_layout.size, zs = m.z_size, ys = m.y_layout.size;
@@ -228,7 +228,7 @@ Status decompress_frame(const Model& model, std::uint32_t frame, Workspace& ws, 
 
 Status decompress_frames(const Model& model, Span<const std::uint32_t> frames, Workspace& workspace, Span<float> y) {
   const detail::WorkspaceAccess ws(workspace);
-  const Model::Impl& m = model.impl();
+  const Model::Impl& m = detail::ModelAccess::impl(model);
   auto net = runnable_network(model, NetworkRole::Decompressor);
   if (!net) return net.status();
   Status st;
@@ -256,7 +256,7 @@ Status decompress_frames(const Model& model, Span<const std::uint32_t> frames, W
 Status evaluate_network(const Model& model, NetworkRole role, Span<const float> input, Workspace& workspace,
                         Span<float> output) {
   const detail::WorkspaceAccess ws(workspace);
-  const Model::Impl& m = model.impl();
+  const Model::Impl& m = detail::ModelAccess::impl(model);
   auto net = runnable_network(model, role);
   if (!net) return net.status();
   Status st;
@@ -270,7 +270,7 @@ Status evaluate_network(const Model& model, NetworkRole role, Span<const float> 
 }
 
 Status database_features(const Model& model, std::uint32_t frame, Span<float> x) {
-  const Model::Impl& m = model.impl();
+  const Model::Impl& m = detail::ModelAccess::impl(model);
   Status st;
   if (!(st = need_database(m, m.db_x, "features x"))) return st;
   if (!(st = check_frame(m, frame))) return st;
@@ -280,7 +280,7 @@ Status database_features(const Model& model, std::uint32_t frame, Span<float> x)
 }
 
 Status database_latent(const Model& model, std::uint32_t frame, Span<float> z) {
-  const Model::Impl& m = model.impl();
+  const Model::Impl& m = detail::ModelAccess::impl(model);
   Status st;
   if (!(st = need_database(m, m.db_z, "latents z"))) return st;
   if (!(st = check_frame(m, frame))) return st;
@@ -290,7 +290,7 @@ Status database_latent(const Model& model, std::uint32_t frame, Span<float> z) {
 }
 
 Status lookup_raw_frame(const Model& raw, std::uint32_t frame, Span<float> y) {
-  const Model::Impl& m = raw.impl();
+  const Model::Impl& m = detail::ModelAccess::impl(raw);
   Status st;
   if (!(st = need_database(m, m.db_y, "pose vectors y (is this a raw.lmm file?)"))) return st;
   if (!(st = check_frame(m, frame))) return st;

@@ -11,19 +11,23 @@
 #include "lmm/kernel_path.h"
 #include "lmm/span.h"
 #include "lmm/status.h"
+#include "lmm/types.h"
 
 namespace lmm {
 
 // The newest format this runtime reads; files with a larger format_version are refused.
 constexpr std::uint32_t kFormatVersion = 1;
 
+// How a tensor's values are stored.
 enum class DType { F32, F16, I8, I4 };
-enum class Activation { None, ReLU, ELU };
-enum class NetworkRole { Compressor, Decompressor, Stepper, Projector };
 
+// "float32", "float16", "int8", "int4".
 const char* dtype_name(DType dtype) noexcept;
-const char* activation_name(Activation activation) noexcept;
-const char* network_role_name(NetworkRole role) noexcept;
+
+namespace detail {
+struct ModelAccess;  // the library's way in (lib/format/model_access.h)
+}  // namespace detail
+struct Pose;
 
 struct Segment {
   std::string name;
@@ -132,12 +136,15 @@ class Model {
   // Bytes the loaded model holds beyond the file: weights repacked for the kernels.
   std::size_t packed_bytes() const noexcept;
 
+  // What a loaded model holds; defined inside the library only (lib/format/model_impl.h).
   struct Impl;
-  const Impl& impl() const noexcept { return *impl_; }
 
  private:
-  friend struct ModelAccess;
+  friend struct detail::ModelAccess;
+  // lib/pose/pose.cpp still reads impl() directly; it is to go through detail::ModelAccess too.
+  friend Status decode_local_pose(const Model& model, Span<const float> y, Pose& pose);
   explicit Model(std::unique_ptr<Impl> impl) noexcept;
+  const Impl& impl() const noexcept { return *impl_; }
   std::unique_ptr<Impl> impl_;
 };
 

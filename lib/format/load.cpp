@@ -8,7 +8,7 @@
 #include <new>
 #include <sstream>
 
-#include "format/model_impl.h"
+#include "format/model_access.h"
 
 namespace lmm {
 namespace {
@@ -24,16 +24,6 @@ Status error(ErrorCode code, const std::string& name, const Parts&... parts) {
 std::uint32_t read_u32(const std::uint8_t* p) noexcept {
   return std::uint32_t(p[0]) | std::uint32_t(p[1]) << 8 | std::uint32_t(p[2]) << 16 | std::uint32_t(p[3]) << 24;
 }
-
-Result<Model> finish_load(std::unique_ptr<Model::Impl> impl, const LoadOptions& options);
-
-}  // namespace
-
-struct ModelAccess {
-  static Result<Model> make(std::unique_ptr<Model::Impl> impl) { return Model(std::move(impl)); }
-};
-
-namespace {
 
 Result<Model> finish_load(std::unique_ptr<Model::Impl> impl, const LoadOptions& options) {
   const std::string& name = impl->name;
@@ -73,7 +63,7 @@ Result<Model> finish_load(std::unique_ptr<Model::Impl> impl, const LoadOptions& 
   if (!st) return Status(st.code(), name + ": " + st.message());
   st = detail::pack_networks(*impl, options);
   if (!st) return Status(st.code(), name + ": " + st.message());
-  return ModelAccess::make(std::move(impl));
+  return detail::ModelAccess::make(std::move(impl));
 }
 
 }  // namespace

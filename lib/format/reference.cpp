@@ -8,7 +8,8 @@
 #include <string>
 #include <vector>
 
-#include "format/model_impl.h"
+#include "format/inspect.h"
+#include "format/model_access.h"
 #include "kernels/int8_rules.h"
 
 namespace lmm {
@@ -30,10 +31,13 @@ float activate_f32(float v, fb::Activation a) {
   }
 }
 
-std::vector<double> float_network(const fb::Network* net, Span<const float> input) {
+// With `layers`, each layer's input and the last layer's output are kept there too.
+std::vector<double> float_network(const fb::Network* net, Span<const float> input,
+                                  std::vector<std::vector<double>>* layers = nullptr) {
   std::vector<double> v(input.size());
   for (std::size_t i = 0; i < input.size(); ++i)
     v[i] = (double(input[i]) - net->input_mean()->Get(i)) / net->input_std()->Get(i);
+  if (layers) layers->push_back(v);
   for (const fb::Dense* d : *net->layers()) {
     const float* w = d->weight()->f32()->data();
     std::vector<double> next(d->outputs());
@@ -43,6 +47,7 @@ std::vector<double> float_network(const fb::Network* net, Span<const float> inpu
       next[o] = activate(acc, d->activation());
     }
     v = std::move(next);
+    if (layers) layers->push_back(v);
   }
   for (std::size_t o = 0; o < v.size(); ++o) v[o] = v[o] * net->output_std()->Get(o) + net->output_mean()->Get(o);
   return v;
@@ -90,19 +95,29 @@ std::vector<float> int8_network(const fb::Network* net, Span<const float> input)
   return v;
 }
 
-}  // namespace
-
-Status reference_evaluate(const Model& model, NetworkRole role, Span<const float> input, Span<float> output) {
-  const Model::Impl& m = model.impl();
+// The network of `role` when `input` (and `outputs` values, unless outputs_given is false) fit it.
+Status find_network(const Model& model, NetworkRole role, std::size_t inputs, bool outputs_given, std::size_t outputs,
+                    const fb::Network** out) {
+  const Model::Impl& m = detail::ModelAccess::impl(model);
   const fb::Network* net = m.network_by_role[static_cast<int>(role)];
   if (!net) return Status(ErrorCode::MissingData, m.name + ": has no " + network_role_name(role));
   const NetworkInfo* info = model.network(role);
-  if (input.size() != info->inputs() || output.size() != info->outputs())
+  if (inputs != info->inputs() || (outputs_given && outputs != info->outputs()))
     return Status(ErrorCode::InvalidArgument, std::string(network_role_name(role)) + " takes " +
                                                   std::to_string(info->inputs()) + " inputs and gives " +
                                                   std::to_string(info->outputs()) + " outputs");
+  *out = net;
+  return Status::success();
+}
+
+}  // namespace
+
+Status reference_evaluate(const Model& model, NetworkRole role, Span<const float> input, Span<float> output) {
+  const fb::Network* net = nullptr;
+  Status s = find_network(model, role, input.size(), true, output.size(), &net);
+  if (!s) return s;
   try {
-    if (info->has_int8_layers()) {
+    if (model.network(role)->has_int8_layers()) {
       const std::vector<float> out = int8_network(net, input);
       std::copy(out.begin(), out.end(), output.begin());
     } else {
@@ -115,4 +130,23 @@ Status reference_evaluate(const Model& model, NetworkRole role, Span<const float
   return Status::success();
 }
 
+namespace detail {
+
+Status reference_float_activations(const Model& model, NetworkRole role, Span<const float> input,
+                                   std::vector<std::vector<double>>* layers) {
+  const fb::Network* net = nullptr;
+  Status s = find_network(model, role, input.size(), false, 0, &net);
+  if (!s) return s;
+  if (model.network(role)->has_int8_layers())
+    return Status(ErrorCode::InvalidArgument, std::string(network_role_name(role)) + " has int8 layers");
+  layers->clear();
+  try {
+    float_network(net, input, layers);
+  } catch (const std::bad_alloc&) {
+    return Status(ErrorCode::IoError, "out of memory in reference_float_activations");
+  }
+  return Status::success();
+}
+
+}  // namespace detail
 }  // namespace lmm

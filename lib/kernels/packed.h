@@ -14,7 +14,7 @@
 #include <vector>
 
 #include "kernels/int8_rules.h"
-#include "lmm/model.h"
+#include "lmm/types.h"
 #include "util/aligned.h"
 
 namespace lmm::detail {

@@ -1,0 +1,17 @@
+// Small enumerations shared by the model description (lmm/model.h) and the kernels, which need
+// nothing else of a model.
+#pragma once
+
+namespace lmm {
+
+// A layer's activation function.
+enum class Activation { None, ReLU, ELU };
+// What a network of the model file computes (schemas/lmm.fbs).
+enum class NetworkRole { Compressor, Decompressor, Stepper, Projector };
+
+// "none", "relu", "elu".
+const char* activation_name(Activation activation) noexcept;
+// "compressor", "decompressor", "stepper", "projector".
+const char* network_role_name(NetworkRole role) noexcept;
+
+}  // namespace lmm
