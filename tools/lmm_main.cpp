@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "commands.h"
+#include "lmm/kernel_path.h"
 
 namespace {
 
@@ -22,8 +23,9 @@ void usage(std::FILE* out) {
                "  import-holden FILE.bin OUT.lmm  convert a reference-implementation decompressor\n"
                "  eval MODEL IN.f32 OUT.f32 [--role R]  run one network on raw float32 rows\n"
                "\n"
-               "LMM_ARCH=scalar|sse2|sse4.1|avx2|avx512|... forces a kernel path.\n"
-               "Run 'lmm COMMAND --help' for a command's options.\n");
+               "LMM_ARCH=PATH forces a kernel path; this build runs these here:");
+  for (lmm::KernelPath p : lmm::available_kernel_paths()) std::fprintf(out, " %s", lmm::kernel_path_name(p));
+  std::fprintf(out, "\nRun 'lmm COMMAND --help' for a command's options.\n");
 }
 
 }  // namespace
