@@ -115,23 +115,34 @@ class Model {
   static Result<Model> load_memory(Span<const std::uint8_t> bytes, const LoadOptions& options = {},
                                    const std::string& name = "<memory>");
 
+  // Movable, not copyable; a moved-from Model may only be destroyed or assigned to.
   Model(Model&&) noexcept;
   Model& operator=(Model&&) noexcept;
   ~Model();
 
+  // The file's format_version (at most kFormatVersion).
   std::uint32_t format_version() const noexcept;
+  // What wrote the file (the trainer's name and version, for instance).
   const std::string& producer() const noexcept;
+  // The file's free-form key/value pairs, in file order.
   const std::vector<std::pair<std::string, std::string>>& metadata() const noexcept;
+  // The skeleton poses are decoded onto.
   const Skeleton& skeleton() const noexcept;
+  // The layouts of the feature vector x and of the pose vector y.
   const Layout& x_layout() const noexcept;
   const Layout& y_layout() const noexcept;
+  // Sizes of x, y and the latent z.
   std::uint32_t feature_size() const noexcept { return x_layout().size; }
   std::uint32_t pose_size() const noexcept { return y_layout().size; }
   std::uint32_t latent_size() const noexcept;
+  // Every network of the file; network(role) is nullptr when the file has none of that role.
   const std::vector<NetworkInfo>& networks() const noexcept;
   const NetworkInfo* network(NetworkRole role) const noexcept;
+  // The pose database stored with the model (database().present is false when there is none).
   const DatabaseInfo& database() const noexcept;
+  // The kernel path this model decompresses with (LoadOptions::kernel_path, resolved).
   KernelPath kernel_path() const noexcept;
+  // Bytes of the file as loaded.
   std::size_t file_bytes() const noexcept;
   // Bytes the loaded model holds beyond the file: weights repacked for the kernels.
   std::size_t packed_bytes() const noexcept;
