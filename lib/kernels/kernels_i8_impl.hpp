@@ -39,7 +39,8 @@ struct OpsDefaults {
   static V zero() noexcept { return xsimd::batch<std::int32_t, Arch>(0); }
   // One register of packed weights (aligned: the weights are 64-byte aligned, blocks whole registers).
   static V load(const std::int8_t* p) noexcept {
-    return xsimd::batch<std::int32_t, Arch>::load_aligned(reinterpret_cast<const std::int32_t*>(p));
+    return xsimd::batch<std::int32_t, Arch>::load_aligned(
+        static_cast<const std::int32_t*>(static_cast<const void*>(p)));
   }
   // The kInt8Group (4) input bytes at q in every lane.
   static V broadcast4(const std::uint8_t* q) noexcept {
