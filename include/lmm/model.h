@@ -11,19 +11,22 @@
 #include "lmm/kernel_path.h"
 #include "lmm/span.h"
 #include "lmm/status.h"
+#include "lmm/types.h"
 
 namespace lmm {
 
 // The newest format this runtime reads; files with a larger format_version are refused.
 constexpr std::uint32_t kFormatVersion = 1;
 
+// How a tensor's values are stored.
 enum class DType { F32, F16, I8, I4 };
-enum class Activation { None, ReLU, ELU };
-enum class NetworkRole { Compressor, Decompressor, Stepper, Projector };
 
+// "float32", "float16", "int8", "int4".
 const char* dtype_name(DType dtype) noexcept;
-const char* activation_name(Activation activation) noexcept;
-const char* network_role_name(NetworkRole role) noexcept;
+
+namespace detail {
+struct ModelAccess;  // the library's way in (lib/format/model_access.h)
+}  // namespace detail
 
 struct Segment {
   std::string name;
@@ -111,33 +114,45 @@ class Model {
   static Result<Model> load_memory(Span<const std::uint8_t> bytes, const LoadOptions& options = {},
                                    const std::string& name = "<memory>");
 
+  // Movable, not copyable; a moved-from Model may only be destroyed or assigned to.
   Model(Model&&) noexcept;
   Model& operator=(Model&&) noexcept;
   ~Model();
 
+  // The file's format_version (at most kFormatVersion).
   std::uint32_t format_version() const noexcept;
+  // What wrote the file (the trainer's name and version, for instance).
   const std::string& producer() const noexcept;
+  // The file's free-form key/value pairs, in file order.
   const std::vector<std::pair<std::string, std::string>>& metadata() const noexcept;
+  // The skeleton poses are decoded onto.
   const Skeleton& skeleton() const noexcept;
+  // The layouts of the feature vector x and of the pose vector y.
   const Layout& x_layout() const noexcept;
   const Layout& y_layout() const noexcept;
+  // Sizes of x, y and the latent z.
   std::uint32_t feature_size() const noexcept { return x_layout().size; }
   std::uint32_t pose_size() const noexcept { return y_layout().size; }
   std::uint32_t latent_size() const noexcept;
+  // Every network of the file; network(role) is nullptr when the file has none of that role.
   const std::vector<NetworkInfo>& networks() const noexcept;
   const NetworkInfo* network(NetworkRole role) const noexcept;
+  // The pose database stored with the model (database().present is false when there is none).
   const DatabaseInfo& database() const noexcept;
+  // The kernel path this model decompresses with (LoadOptions::kernel_path, resolved).
   KernelPath kernel_path() const noexcept;
+  // Bytes of the file as loaded.
   std::size_t file_bytes() const noexcept;
   // Bytes the loaded model holds beyond the file: weights repacked for the kernels.
   std::size_t packed_bytes() const noexcept;
 
+  // What a loaded model holds; defined inside the library only (lib/format/model_impl.h).
   struct Impl;
-  const Impl& impl() const noexcept { return *impl_; }
 
  private:
-  friend struct ModelAccess;
+  friend struct detail::ModelAccess;
   explicit Model(std::unique_ptr<Impl> impl) noexcept;
+  const Impl& impl() const noexcept { return *impl_; }
   std::unique_ptr<Impl> impl_;
 };
 

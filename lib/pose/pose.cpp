@@ -5,7 +5,7 @@
 #include <cmath>
 #include <string>
 
-#include "format/model_impl.h"
+#include "format/model_access.h"
 
 namespace lmm {
 
@@ -100,7 +100,7 @@ void forward_kinematics(Span<const int> parents, Pose& pose) noexcept {
 }
 
 Status decode_local_pose(const Model& model, Span<const float> y, Pose& pose) {
-  const Model::Impl& m = model.impl();
+  const Model::Impl& m = detail::ModelAccess::impl(model);
   const detail::PoseLayout& L = m.pose_layout;
   if (!L.problem.empty()) return Status(ErrorCode::MissingData, m.name + ": cannot decode poses: " + L.problem);
   const std::size_t joints = m.skeleton.joint_count();
