@@ -8,6 +8,8 @@ namespace lmm {
 enum class Activation { None, ReLU, ELU };
 // What a network of the model file computes (schemas/lmm.fbs).
 enum class NetworkRole { Compressor, Decompressor, Stepper, Projector };
+// How many roles there are: the size of tables indexed by NetworkRole.
+inline constexpr int kNetworkRoleCount = 4;
 
 // "none", "relu", "elu".
 const char* activation_name(Activation activation) noexcept;

@@ -54,14 +54,14 @@ struct Model::Impl {
   Layout x_layout, y_layout;
   std::uint32_t z_size = 0;
   std::vector<NetworkInfo> networks;
-  std::array<const fb::Network*, 4> network_by_role{};  // indexed by NetworkRole
+  std::array<const fb::Network*, kNetworkRoleCount> network_by_role{};  // indexed by NetworkRole
   detail::PoseLayout pose_layout;
   DatabaseInfo database;
   detail::TensorView db_x, db_z, db_y;
 
   KernelPath path = KernelPath::Scalar;
   const detail::KernelSet* kernels = nullptr;
-  std::array<std::unique_ptr<detail::PackedNetwork>, 4> packed;  // indexed by NetworkRole
+  std::array<std::unique_ptr<detail::PackedNetwork>, kNetworkRoleCount> packed;  // indexed by NetworkRole
 
   const detail::PackedNetwork* packed_network(NetworkRole role) const noexcept {
     return packed[static_cast<int>(role)].get();

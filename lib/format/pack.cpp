@@ -152,7 +152,7 @@ void pack_int8_network(const fb::Network* net, PackedNetwork* out, bool skip_zer
 }  // namespace
 
 Status pack_networks(Model::Impl& m, const LoadOptions& options) {
-  for (int role = 0; role < 4; ++role) {
+  for (int role = 0; role < kNetworkRoleCount; ++role) {
     const fb::Network* net = m.network_by_role[role];
     if (!net) continue;
     auto packed = std::make_unique<PackedNetwork>();

@@ -12,6 +12,10 @@
 #include "util/half.h"
 
 namespace lmm::detail {
+
+// The public enums say what the schema says, value for value.
+static_assert(static_cast<int>(fb::Role_MAX) + 1 == kNetworkRoleCount, "NetworkRole and the schema's Role differ");
+static_assert(static_cast<int>(NetworkRole::Projector) == static_cast<int>(fb::Role_Projector));
 namespace {
 
 template <class... Parts>
