@@ -33,5 +33,5 @@ configure_file(bench_config.h.in ${CMAKE_CURRENT_BINARY_DIR}/bench_config.h @ONL
 target_include_directories(lmm_bench PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
 
 add_executable(lmm_memory memory.cpp)
-target_link_libraries(lmm_memory PRIVATE lmm::lmm)
+target_link_libraries(lmm_memory PRIVATE lmm::lmm lmm_measure)
 lmm_warnings(lmm_memory)

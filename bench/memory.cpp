@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "lmm/lmm.h"
+#include "measure.h"
 
 namespace {
 
@@ -118,13 +119,12 @@ int main(int argc, char** argv) {
     return 1;
   }
   const double frames = md.frames;
-  const double raw_bytes = double(rd.x.bytes + rd.y.bytes);
-  const double db_bytes = double(md.x.bytes + md.z.bytes);
-  const double model_bytes = double(net->parameter_bytes);
+  const lmm::tools::Storage bytes = lmm::tools::storage(*net, md, rd);  // the study's formula, as lmm compare
+  const double raw_bytes = bytes.raw_bytes, db_bytes = bytes.database_bytes, model_bytes = bytes.model_bytes;
   long empty = 0, raw_peak = 0, model_peak = 0;
   if (bytes_only) {
     std::printf("frames %.0f: raw %.0f bytes, model %.0f + compressed database %.0f bytes, ratio %.3f\n", frames,
-                raw_bytes, model_bytes, db_bytes, raw_bytes / (model_bytes + db_bytes));
+                raw_bytes, model_bytes, db_bytes, bytes.ratio());
     return 0;
   }
   if (!run_child(argv[0], "empty", "-", &empty) || !run_child(argv[0], "raw", raw_path, &raw_peak) ||
@@ -139,14 +139,14 @@ int main(int argc, char** argv) {
         "\"raw_bytes_per_frame\": %.3f, \"compressed_bytes_per_frame\": %.3f, \"compression_ratio\": %.4f, "
         "\"raw_peak_rss_bytes\": %.0f, \"model_peak_rss_bytes\": %.0f, \"rss_ratio\": %.4f, "
         "\"empty_process_peak_rss_bytes\": %.0f}\n",
-        frames, raw_bytes, model_bytes, db_bytes, raw_bytes / frames, (model_bytes + db_bytes) / frames,
-        raw_bytes / (model_bytes + db_bytes), raw_rss, model_rss, raw_rss / model_rss, double(empty) * 1024.0);
+        frames, raw_bytes, model_bytes, db_bytes, raw_bytes / frames, (model_bytes + db_bytes) / frames, bytes.ratio(),
+        raw_rss, model_rss, raw_rss / model_rss, double(empty) * 1024.0);
   } else {
     std::printf("frames %.0f\nraw pose database (x + y): %.0f bytes, %.1f per frame\n", frames, raw_bytes,
                 raw_bytes / frames);
     std::printf("model %.0f + compressed database (x + z) %.0f bytes, %.1f per frame\n", model_bytes, db_bytes,
                 (model_bytes + db_bytes) / frames);
-    std::printf("compression ratio (study's formula): %.3f\n", raw_bytes / (model_bytes + db_bytes));
+    std::printf("compression ratio (study's formula): %.3f\n", bytes.ratio());
     std::printf("peak resident memory above an empty process: raw %.1f MiB, model %.1f MiB (ratio %.2f)\n",
                 raw_rss / 1048576.0, model_rss / 1048576.0, raw_rss / model_rss);
   }
