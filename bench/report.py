@@ -17,7 +17,6 @@ import time
 from pathlib import Path
 
 
-
 def limit_of_path(ctx: dict) -> dict:
     """"lmm/<path>" or "lmm_int8/<path>" -> the limit case of the instruction that path's kernels are
     built on, as the suite recorded it (context kernel_path_limits); paths without one are absent."""
@@ -103,7 +102,8 @@ def entry(b: dict) -> dict:
     unit = {"ns": 1.0, "us": 1e3, "ms": 1e6, "s": 1e9}[b.get("time_unit", "ns")]
     t = b["real_time"] * unit
     batch = b.get("batch", 1.0) or 1.0
-    return {"ns_per_iteration": t, "batch": batch, "ns_per_pose": t / batch, "macs": b.get("macs_per_pose"), "counters": b}
+    return {"ns_per_iteration": t, "batch": batch, "ns_per_pose": t / batch, "macs": b.get("macs_per_pose"),
+            "counters": b}
 
 
 def fmt(v, digits=0):
@@ -120,7 +120,8 @@ def report(bench: dict, mem: dict, args, out: Path) -> str:
     fma = {k.split("/")[-1]: v["counters"]["macs_per_second"] for k, v in c.items() if k.startswith("limit/fma/")}
     dot = {k.split("/")[-1]: v["counters"]["macs_per_second"] for k, v in c.items() if k.startswith("limit/int8/")}
     limits = limit_of_path(ctx)
-    bw = {int(k.split("/")[-1]): v["counters"]["bytes_per_second"] for k, v in c.items() if k.startswith("limit/read_bandwidth/")}
+    bw = {int(k.split("/")[-1]): v["counters"]["bytes_per_second"] for k, v in c.items()
+          if k.startswith("limit/read_bandwidth/")}
     raw_ns = c.get("raw_lookup/random", {}).get("ns_per_pose")
     peer_ns = c.get("peer/holden_loop/single", {}).get("ns_per_pose")
 
@@ -147,9 +148,12 @@ def report(bench: dict, mem: dict, args, out: Path) -> str:
 
     lines = []
     lines.append("# lmm benchmark report\n")
-    lines.append(f"Generated {time.strftime('%Y-%m-%d %H:%M:%S')} by `bench/report.py`{' (quick run)' if args.quick else ''}.\n")
-    lines.append(f"- machine: {ctx.get('host_name', '?')}, {ctx.get('num_cpus')} CPUs at {ctx.get('mhz_per_cpu')} MHz (nominal), "
-                 f"caches {', '.join(str(x['size'] // 1024) + ' KiB L' + str(x['level']) + ('d' if x['type'] == 'Data' else '') for x in ctx.get('caches', []))}")
+    quick = " (quick run)" if args.quick else ""
+    lines.append(f"Generated {time.strftime('%Y-%m-%d %H:%M:%S')} by `bench/report.py`{quick}.\n")
+    caches = ", ".join(f"{x['size'] // 1024} KiB L{x['level']}{'d' if x['type'] == 'Data' else ''}"
+                       for x in ctx.get("caches", []))
+    lines.append(f"- machine: {ctx.get('host_name', '?')}, {ctx.get('num_cpus')} CPUs at {ctx.get('mhz_per_cpu')} MHz "
+                 f"(nominal), caches {caches}")
     lines.append(f"- date: {ctx.get('date')}; build: {ctx.get('lmm_flags')}")
     lines.append(f"- kernel paths on this CPU: {ctx.get('kernel_paths')}")
     lines.append(f"- model: `{ctx.get('model')}`, raw: `{ctx.get('raw')}`")
@@ -160,18 +164,22 @@ def report(bench: dict, mem: dict, args, out: Path) -> str:
     lines.append("## Latency (one core)\n")
     lines.append("ratio to raw lookup = this case / raw_lookup/random (what decompressing costs over reading y); "
                  "speed-up over the scalar peer = peer/holden_loop/single / this case; % of FMA limit = "
-                 "(multiply-adds actually done / measured FMA or int8 dot-product peak of the path's instructions) / time; "
-                 "% of weight-stream limit = (weight bytes read / measured read bandwidth for a buffer of that size) / time.\n")
-    lines.append("| case | ns per pose | poses/s | ratio to raw lookup | speed-up over scalar peer | % of FMA limit | % of weight-stream limit |")
+                 "(multiply-adds actually done / measured FMA or int8 dot-product peak of the path's instructions) "
+                 "/ time; % of weight-stream limit = (weight bytes read / measured read bandwidth for a buffer of "
+                 "that size) / time.\n")
+    lines.append("| case | ns per pose | poses/s | ratio to raw lookup | speed-up over scalar peer | % of FMA limit "
+                 "| % of weight-stream limit |")
     lines.append("|---|---:|---:|---:|---:|---:|---:|")
     for name, v in c.items():
         if name.startswith("limit/"):
             continue
         ns = v["ns_per_pose"]
         arith, stream = limit_ns(name, v)
-        lines.append(f"| {name} | {fmt(ns)} | {fmt(1e9 / ns)} | {fmt(ns / raw_ns, 2) if raw_ns else '-'} | "
-                     f"{fmt(peer_ns / ns, 2) if peer_ns and (name.startswith('lmm') or name.startswith('peer')) else '-'} | "
-                     f"{fmt(100 * arith / ns, 0) + '%' if arith else '-'} | {fmt(100 * stream / ns, 0) + '%' if stream else '-'} |")
+        speed_up = fmt(peer_ns / ns, 2) if peer_ns and name.startswith(("lmm", "peer")) else "-"
+        to_raw = fmt(ns / raw_ns, 2) if raw_ns else "-"
+        lines.append(f"| {name} | {fmt(ns)} | {fmt(1e9 / ns)} | {to_raw} | {speed_up} | "
+                     f"{fmt(100 * arith / ns, 0) + '%' if arith else '-'} | "
+                     f"{fmt(100 * stream / ns, 0) + '%' if stream else '-'} |")
     lines.append("")
     lines.append("## The machine's limits (measured by the suite, one core)\n")
     lines.append("| limit | measured |")
@@ -253,8 +261,8 @@ def main() -> int:
         json_path = out / ("bench_quick.json" if args.quick else "bench.json")
         bench = json.loads(json_path.read_text())
         if "registration_order" not in bench:
-            cmd = [args.bench, "--model", args.model, "--raw", args.raw] + (["--holden", args.holden] if args.holden else []) \
-                + (["--int8", args.int8] if args.int8 else [])
+            cmd = [args.bench, "--model", args.model, "--raw", args.raw] \
+                + (["--holden", args.holden] if args.holden else []) + (["--int8", args.int8] if args.int8 else [])
             add_registration_order(bench, cmd, json_path)
         mem = json.loads((out / "memory.json").read_text())
     else:
