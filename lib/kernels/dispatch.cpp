@@ -87,6 +87,7 @@ bool runs_neondot() noexcept { return cpu().neondot; }
 // inside another macro's expansion, where #ifdef cannot.
 #define LMM_ENABLED_PLACEHOLDER_1 0,
 #define LMM_SECOND_ARG(a, b, ...) b
+// NOLINTNEXTLINE(bugprone-macro-parentheses): the argument must paste into an argument list
 #define LMM_ENABLED_SELECT(with_comma) LMM_SECOND_ARG(with_comma 1, 0, 0)
 #define LMM_ENABLED_PASTE(value) LMM_ENABLED_SELECT(LMM_ENABLED_PLACEHOLDER_##value)
 #define LMM_ENABLED(macro) LMM_ENABLED_PASTE(macro)
@@ -100,6 +101,7 @@ struct PathRow {
 
 // kernels/paths.def, in order of preference (worst first).
 constexpr PathRow kPaths[] = {
+// NOLINTNEXTLINE(bugprone-macro-parentheses): `runs` names a function
 #define LMM_KERNEL_PATH(Id, value, name, have, runs) {KernelPath::Id, name, LMM_ENABLED(have) == 1, &runs},
 #include "kernels/paths.def"
 #undef LMM_KERNEL_PATH

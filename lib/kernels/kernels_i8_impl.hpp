@@ -112,7 +112,7 @@ inline void single_block_i8(const PackedDenseI8& layer, std::uint32_t b, const s
   // The rows are read in order: the hardware prefetchers keep up (software prefetch measured slower).
   const std::uint32_t groups = layer.groups();
   for (std::uint32_t g = 0; g < groups; ++g) {
-    const typename Ops::V x = Ops::broadcast4(q + kInt8Group * g);
+    const typename Ops::V x = Ops::broadcast4(q + std::size_t{kInt8Group} * g);
     const std::int8_t* w = block + g * row;
     for (int k = 0; k < K; ++k) acc[k] = Ops::dot(acc[k], x, Ops::load(w + k * reg_bytes));
   }
@@ -145,7 +145,7 @@ inline void batch_tile_i8(const PackedDenseI8& layer, std::uint32_t b, std::uint
     typename Ops::V w[REGS];
     for (int c = 0; c < REGS; ++c) w[c] = Ops::load(block + g * row + c * reg_bytes);
     for (int r = 0; r < ROWS; ++r) {
-      const typename Ops::V x = Ops::broadcast4(q + r * q_stride + kInt8Group * g);
+      const typename Ops::V x = Ops::broadcast4(q + r * q_stride + std::size_t{kInt8Group} * g);
       for (int c = 0; c < REGS; ++c) acc[r][c] = Ops::dot(acc[r][c], x, w[c]);
     }
   }

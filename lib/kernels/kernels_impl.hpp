@@ -80,7 +80,7 @@ template <class Arch, int K>
 inline void single_block(const float* block, const float* bias, const float* in, const std::uint32_t* idx,
                          std::uint32_t count, float* out, Activation activation) noexcept {
   using B = xsimd::batch<float, Arch>;
-  constexpr int W = static_cast<int>(B::size);
+  constexpr std::ptrdiff_t W = B::size;  // pointer offsets k * W in ptrdiff_t
   constexpr std::size_t stride = std::size_t(K) * W;
   B acc[K];
   for (int k = 0; k < K; ++k) acc[k] = B::load_aligned(bias + k * W);
@@ -126,7 +126,7 @@ template <class Arch, int ROWS, int REGS>
 inline void batch_tile(const float* block, std::size_t stride, const float* bias, std::uint32_t inputs, const float* in,
                        std::size_t in_stride, float* out, std::size_t out_stride, Activation activation) noexcept {
   using B = xsimd::batch<float, Arch>;
-  constexpr int W = static_cast<int>(B::size);
+  constexpr std::ptrdiff_t W = B::size;  // pointer offsets k * W in ptrdiff_t
   B acc[ROWS][REGS];
   for (int c = 0; c < REGS; ++c) {
     const B b = B::load_aligned(bias + c * W);

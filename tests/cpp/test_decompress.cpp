@@ -33,8 +33,9 @@ TEST(Decompress, FrameMatchesExplicitXZ) {
 TEST(Decompress, NoAllocationInTheHotCalls) {
   auto m = test::load_spec(test::small_spec(4, 23, 32, {512}, 40));
   ASSERT_TRUE(m.ok());
-  Workspace ws(*m, 8);
-  std::vector<float> y(8 * m->pose_size()), x(8 * m->feature_size(), 0.5f), z(8 * m->latent_size(), 0.1f);
+  constexpr std::size_t kRows = 8;
+  Workspace ws(*m, kRows);
+  std::vector<float> y(kRows * m->pose_size()), x(kRows * m->feature_size(), 0.5f), z(kRows * m->latent_size(), 0.1f);
   std::vector<std::uint32_t> frames{0, 3, 9, 1, 39, 2, 5, 7};
   Pose pose(m->skeleton());
   ASSERT_TRUE(decompress_frame(*m, 0, ws, Span<float>(y.data(), m->pose_size())).ok());  // warm up
@@ -42,7 +43,7 @@ TEST(Decompress, NoAllocationInTheHotCalls) {
   for (int i = 0; i < 20; ++i) {
     ASSERT_TRUE(decompress_frame(*m, 3, ws, Span<float>(y.data(), m->pose_size())).ok());
     ASSERT_TRUE(decompress_frames(*m, frames, ws, y).ok());
-    ASSERT_TRUE(decompress_batch(*m, 8, x, z, ws, y).ok());
+    ASSERT_TRUE(decompress_batch(*m, kRows, x, z, ws, y).ok());
     ASSERT_TRUE(decode_pose(*m, Span<const float>(y.data(), m->pose_size()), pose).ok());
   }
   EXPECT_EQ(lmm_test_allocations(), before) << "the decompression calls allocated";
@@ -64,6 +65,7 @@ TEST(Decompress, ThreadsSharingOneModelAgreeWithOneThread) {
   }
   std::atomic<int> mismatches{0}, failures{0};
   std::vector<std::thread> threads;
+  threads.reserve(4);
   for (int t = 0; t < 4; ++t) {
     threads.emplace_back([&, t] {
       Workspace ws(*m, t % 2 ? 16 : 1);

@@ -43,7 +43,7 @@ void quantise_spec(tools::ModelSpec& s, float in_scale = 0.03f, float hidden_sca
   }
 }
 
-tools::ModelSpec int8_spec(unsigned seed, std::vector<std::uint32_t> hidden, std::uint32_t z) {
+tools::ModelSpec int8_spec(unsigned seed, const std::vector<std::uint32_t>& hidden, std::uint32_t z) {
   tools::ModelSpec s = test::small_spec(seed, 6, z, hidden, 8);
   quantise_spec(s);
   return s;
