@@ -12,6 +12,10 @@ def test_layouts_follow_the_table():
     x = layouts.feature_layout()
     assert [n for n, _, _ in x.segments] == [e["name"] for e in table["feature"]]
     assert x.size == sum(e["size"] for e in table["feature"]) == 27
+    # Every feature has its matching weight (the reference's: feet 0.75, trajectory directions 1.5).
+    weights = layouts.matcher_weights()
+    assert set(weights) == {n for n, _, _ in x.segments} and all(w > 0 for w in weights.values())
+    assert weights["left_foot_position"] == 0.75 and weights["trajectory_direction"] == 1.5
     y = layouts.pose_layout(23)
     assert [n for n, _, _ in y.segments] == [e["name"] for e in table["pose"]]
     assert y.size == 338  # the reference implementation's pose vector

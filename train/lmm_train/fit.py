@@ -32,9 +32,6 @@ LOCAL_TERMS = {"loc_pos": "local_position", "loc_txy": layouts.ROTATION, "loc_ve
                "loc_rang": "root_angular_velocity", "contacts": "contacts"}
 ROOT_SEGMENTS = ("root_velocity", "root_angular_velocity")  # taken from the data with fk_root="data"
 # The matcher's feature weights (the reference's controller.cpp defaults), per x segment.
-MATCHER_WEIGHTS = {"left_foot_position": 0.75, "right_foot_position": 0.75, "left_foot_velocity": 1.0,
-                   "right_foot_velocity": 1.0, "hip_velocity": 1.0, "trajectory_position": 1.0,
-                   "trajectory_direction": 1.5}
 CHOICES = {"rotation_loss": ("xy", "full"), "fk_root": ("predicted", "data"), "output_norm": ("group", "dim"),
            "x_norm": ("matcher", "group")}
 
@@ -93,8 +90,9 @@ def matcher_scale(x: np.ndarray, x_layout) -> np.ndarray:
     """The matcher's normalisation of x as one scale per dimension: each segment's standard
     deviation (one per segment, as the reference's database.h) divided by its weight."""
     std = group_std(x, layouts.groups(x_layout), floor=1e-8).astype(np.float64)
+    weights = layouts.matcher_weights()
     for name, o, n in x_layout.segments:
-        std[o:o + n] /= MATCHER_WEIGHTS[name]
+        std[o:o + n] /= weights[name]
     return std.astype(np.float32)
 
 

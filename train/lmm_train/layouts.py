@@ -40,6 +40,11 @@ def _layout(entries, joints: int) -> Layout:
     return Layout(size=offset, segments=out)
 
 
+def matcher_weights() -> dict:
+    """Each feature's weight in the matching search, by name (the reference's database.h weights)."""
+    return {e["name"]: float(e["matcher_weight"]) for e in table()["feature"]}
+
+
 def feature_layout() -> Layout:
     return _layout(table()["feature"], joints=1)
 
