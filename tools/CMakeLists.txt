@@ -1,5 +1,5 @@
-# A small writer of .lmm files, shared by the tool (import-holden) and the tests.
-add_library(lmm_writer STATIC model_writer.cpp)
+# A small writer of .lmm files and whole-file helpers (read, write through a temporary), shared by the tool and the tests.
+add_library(lmm_writer STATIC model_writer.cpp files.cpp)
 add_dependencies(lmm_writer lmm_schema_cpp)
 target_include_directories(lmm_writer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_include_directories(lmm_writer SYSTEM PRIVATE ${LMM_GENERATED_DIR})

@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "files.h"
 #include "lmm/model.h"
 
 namespace lmm::tools {
@@ -20,10 +21,10 @@ int command_eval(const std::vector<std::string>& args);
 // True when args has "--help" or "-h".
 bool wants_help(const std::vector<std::string>& args);
 
+// "compressor", "decompressor", "stepper" or "projector" (network_role_name's names); false otherwise.
+bool parse_network_role(const std::string& name, NetworkRole* role);
+
 // The model at `path`, or nothing after printing "lmm COMMAND: why" to stderr.
 std::optional<Model> load_model(const char* command, const std::string& path);
-
-// Appends the whole file at `path` to `out`; false when it cannot be opened or read.
-bool read_file(const std::string& path, std::vector<std::uint8_t>* out);
 
 }  // namespace lmm::tools

@@ -166,19 +166,6 @@ Status write_bvh(std::FILE* f, const Model& model, PoseSource& source, std::uint
   return Status::success();
 }
 
-// Writes PATH.tmp and renames it over PATH, so that a failure never leaves a partial file.
-Status write_file(const std::string& path, const Model& model, PoseSource& source, std::uint32_t first,
-                  std::uint32_t last) {
-  const std::string tmp = path + ".tmp";
-  std::FILE* f = std::fopen(tmp.c_str(), "w");
-  if (!f) return Status(ErrorCode::IoError, "cannot write " + tmp);
-  Status st = write_bvh(f, model, source, first, last);
-  if (std::fclose(f) != 0 && st) st = Status(ErrorCode::IoError, "write error on " + tmp);
-  if (st && std::rename(tmp.c_str(), path.c_str()) != 0) st = Status(ErrorCode::IoError, "cannot rename " + tmp);
-  if (!st) std::remove(tmp.c_str());
-  return st;
-}
-
 }  // namespace
 
 int command_decompress(const std::vector<std::string>& args) {
@@ -223,7 +210,9 @@ int command_decompress(const std::vector<std::string>& args) {
   }
   const std::uint32_t first = c.start + std::uint32_t(o.start), last = c.start + std::uint32_t(end);
   PoseSource source(*model, raw ? &*raw : nullptr);
-  if (const Status st = write_file(o.out, *model, source, first, last); !st) {
+  const Status st =
+      write_file_atomically(o.out, [&](std::FILE* f) { return write_bvh(f, *model, source, first, last); });
+  if (!st) {
     std::fprintf(stderr, "lmm decompress: %s\n", st.message().c_str());
     return 1;
   }

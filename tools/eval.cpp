@@ -2,9 +2,7 @@
 // so that tests (and anyone checking an imported or exported network) can compare the runtime's
 // arithmetic with an independent evaluation without writing C++.
 #include <sys/stat.h>
-#include <unistd.h>
 
-#include <cerrno>
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
@@ -20,17 +18,6 @@ namespace {
 
 constexpr const char* kUsage =
     "usage: lmm eval MODEL IN.f32 OUT.f32 [--role decompressor|compressor|stepper|projector]\n";
-
-bool parse_role(const std::string& s, NetworkRole* role) {
-  for (NetworkRole r :
-       {NetworkRole::Decompressor, NetworkRole::Compressor, NetworkRole::Stepper, NetworkRole::Projector}) {
-    if (s == network_role_name(r)) {
-      *role = r;
-      return true;
-    }
-  }
-  return false;
-}
 
 // The same file under another name (a symlink, a hard link, "./x") counts as the same: writing
 // OUT must never replace an input.
@@ -56,26 +43,17 @@ void byte_swap(std::vector<float>* v) {
   }
 }
 
-}  // namespace
-
-int command_eval(const std::vector<std::string>& args) {
-  if (wants_help(args)) {
-    std::printf(
-        "%s\n"
-        "Evaluates one network of MODEL with the runtime on every row of IN.f32 (raw\n"
-        "little-endian float32, rows of the network's input size, in the network's own units) and\n"
-        "writes the outputs to OUT.f32 (rows of the output size), through a temporary file renamed\n"
-        "into place. OUT may not be MODEL or IN.\n\n"
-        "  --role R   the network: decompressor, compressor, stepper or projector\n"
-        "             (default decompressor)\n",
-        kUsage);
-    return 0;
-  }
-  std::vector<std::string> files;
+struct Options {
+  std::string model, in, out;
   NetworkRole role = NetworkRole::Decompressor;
+};
+
+// 0 when the arguments make Options, else the exit code (2: bad usage).
+int parse(const std::vector<std::string>& args, Options* o) {
+  std::vector<std::string> files;
   for (std::size_t i = 0; i < args.size(); ++i) {
     if (args[i] == "--role") {
-      if (i + 1 >= args.size() || !parse_role(args[i + 1], &role)) {
+      if (i + 1 >= args.size() || !parse_network_role(args[i + 1], &o->role)) {
         std::fprintf(stderr, "lmm eval: --role needs decompressor, compressor, stepper or projector, got '%s'\n",
                      i + 1 < args.size() ? args[i + 1].c_str() : "");
         return 2;
@@ -92,63 +70,89 @@ int command_eval(const std::vector<std::string>& args) {
     std::fprintf(stderr, "%s", kUsage);
     return 2;
   }
-  const std::string &model_path = files[0], &in = files[1], &out = files[2];
-  if (same_file(out, model_path) || same_file(out, in)) {
-    std::fprintf(stderr, "lmm eval: %s is an input (MODEL or IN); refusing to overwrite it\n", out.c_str());
+  o->model = files[0];
+  o->in = files[1];
+  o->out = files[2];
+  if (same_file(o->out, o->model) || same_file(o->out, o->in)) {
+    std::fprintf(stderr, "lmm eval: %s is an input (MODEL or IN); refusing to overwrite it\n", o->out.c_str());
     return 2;
   }
-  std::optional<Model> model = load_model("eval", model_path);
-  if (!model) return 1;
-  const NetworkInfo* net = model->network(role);
-  if (!net) {
-    std::fprintf(stderr, "lmm eval: %s has no %s\n", model_path.c_str(), network_role_name(role));
-    return 1;
-  }
-  const std::size_t ni = net->inputs(), no = net->outputs();
+  return 0;
+}
+
+// IN's rows of `inputs` float32 (little-endian whatever the machine: the cross-compiled targets
+// include none that is not, but a silent misreading would be the worst failure); empty string
+// when they read, else what is wrong.
+std::string read_rows(const Options& o, std::size_t inputs, std::vector<float>* rows) {
   std::vector<std::uint8_t> bytes;
-  if (!read_file(in, &bytes)) {
-    std::fprintf(stderr, "lmm eval: %s: cannot read\n", in.c_str());
-    return 1;
-  }
-  if (ni == 0 || bytes.size() % (ni * 4) != 0) {
-    std::fprintf(stderr, "lmm eval: %s: %zu bytes is not a whole number of rows of %zu float32 (the %s's input size)\n",
-                 in.c_str(), bytes.size(), ni, network_role_name(role));
-    return 1;
-  }
-  const std::size_t rows = bytes.size() / (ni * 4);
-  std::vector<float> input(rows * ni), output(rows * no);
-  if (!input.empty()) std::memcpy(input.data(), bytes.data(), bytes.size());
-  // The file is little-endian whatever the machine (the cross-compiled targets include none that
-  // is not, but a silent misreading would be the worst failure).
-  const bool swap = !little_endian();
-  if (swap) byte_swap(&input);
+  if (!read_file(o.in, &bytes)) return o.in + ": cannot read";
+  if (inputs == 0 || bytes.size() % (inputs * sizeof(float)) != 0)
+    return o.in + ": " + std::to_string(bytes.size()) + " bytes is not a whole number of rows of " +
+           std::to_string(inputs) + " float32 (the " + network_role_name(o.role) + "'s input size)";
+  rows->resize(bytes.size() / sizeof(float));
+  if (!rows->empty()) std::memcpy(rows->data(), bytes.data(), bytes.size());
+  if (!little_endian()) byte_swap(rows);
+  return {};
+}
 
-  // evaluate_network takes one row at a time.
-  Workspace ws(*model);
+// The network on every row (evaluate_network takes one row at a time).
+Status evaluate_rows(const Model& model, NetworkRole role, const std::vector<float>& input, std::size_t ni,
+                     std::size_t no, std::vector<float>* output) {
+  const std::size_t rows = input.size() / ni;
+  output->assign(rows * no, 0.0f);
+  Workspace ws(model);
   for (std::size_t r = 0; r < rows; ++r) {
-    const Status st = evaluate_network(*model, role, Span<const float>(input.data() + r * ni, ni), ws,
-                                       Span<float>(output.data() + r * no, no));
-    if (!st) {
-      std::fprintf(stderr, "lmm eval: %s: row %zu: %s\n", in.c_str(), r, st.message().c_str());
-      return 1;
-    }
+    const Status st = evaluate_network(model, role, Span<const float>(input.data() + r * ni, ni), ws,
+                                       Span<float>(output->data() + r * no, no));
+    if (!st) return Status(st.code(), "row " + std::to_string(r) + ": " + st.message());
   }
-  if (swap) byte_swap(&output);
+  if (!little_endian()) byte_swap(output);
+  return Status::success();
+}
 
-  // A temporary beside OUT, renamed into place: a failed or interrupted run leaves no half file.
-  const std::string tmp = out + ".tmp" + std::to_string(static_cast<long>(::getpid()));
-  std::FILE* f = std::fopen(tmp.c_str(), "wbx");
-  if (!f) {
-    std::fprintf(stderr, "lmm eval: cannot write %s: %s\n", tmp.c_str(), std::strerror(errno));
+}  // namespace
+
+int command_eval(const std::vector<std::string>& args) {
+  if (wants_help(args)) {
+    std::printf(
+        "%s\n"
+        "Evaluates one network of MODEL with the runtime on every row of IN.f32 (raw\n"
+        "little-endian float32, rows of the network's input size, in the network's own units) and\n"
+        "writes the outputs to OUT.f32 (rows of the output size), through a temporary file renamed\n"
+        "into place. OUT may not be MODEL or IN.\n\n"
+        "  --role R   the network: decompressor, compressor, stepper or projector\n"
+        "             (default decompressor)\n",
+        kUsage);
+    return 0;
+  }
+  Options o;
+  if (const int code = parse(args, &o)) return code;
+  std::optional<Model> model = load_model("eval", o.model);
+  if (!model) return 1;
+  const NetworkInfo* net = model->network(o.role);
+  if (!net) {
+    std::fprintf(stderr, "lmm eval: %s has no %s\n", o.model.c_str(), network_role_name(o.role));
     return 1;
   }
-  const bool written = std::fwrite(output.data(), sizeof(float), output.size(), f) == output.size();
-  if (std::fclose(f) != 0 || !written || std::rename(tmp.c_str(), out.c_str()) != 0) {
-    std::fprintf(stderr, "lmm eval: write error on %s: %s\n", out.c_str(), std::strerror(errno));
-    std::remove(tmp.c_str());
+  std::vector<float> input, output;
+  if (const std::string problem = read_rows(o, net->inputs(), &input); !problem.empty()) {
+    std::fprintf(stderr, "lmm eval: %s\n", problem.c_str());
     return 1;
   }
-  std::fprintf(stderr, "eval: %zu rows -> %s\n", rows, out.c_str());
+  if (const Status st = evaluate_rows(*model, o.role, input, net->inputs(), net->outputs(), &output); !st) {
+    std::fprintf(stderr, "lmm eval: %s: %s\n", o.in.c_str(), st.message().c_str());
+    return 1;
+  }
+  const Status st = write_file_atomically(o.out, [&](std::FILE* f) {
+    return std::fwrite(output.data(), sizeof(float), output.size(), f) == output.size()
+               ? Status::success()
+               : Status(ErrorCode::IoError, "write error on " + o.out);
+  });
+  if (!st) {
+    std::fprintf(stderr, "lmm eval: %s\n", st.message().c_str());
+    return 1;
+  }
+  std::fprintf(stderr, "eval: %zu rows -> %s\n", input.size() / net->inputs(), o.out.c_str());
   return 0;
 }
 

@@ -4,6 +4,7 @@
 // input mean, input std, output mean, output std), u32 layer count, then per layer u32 rows,
 // u32 cols, rows*cols float32 (input-major: the transpose of torch's Linear.weight), u32 n and n
 // float32 of bias. ReLU follows every layer but the last.
+#include <algorithm>
 #include <cstdint>
 #include <cstdio>
 #include <cstring>
@@ -93,15 +94,6 @@ int parse(const std::vector<std::string>& args, Options* o) {
   return 0;
 }
 
-bool parse_role(const std::string& name, NetworkRole* out) {
-  for (NetworkRole r : kRoles)
-    if (name == network_role_name(r)) {
-      *out = r;
-      return true;
-    }
-  return false;
-}
-
 // The reference's network file as a NetworkSpec; empty when it reads, else what is wrong.
 std::string read_network(Reader& r, NetworkSpec* net) {
   std::uint32_t layers = 0;
@@ -177,7 +169,7 @@ int command_import_holden(const std::vector<std::string>& args) {
   if (const int code = parse(args, &o)) return code;
   NetworkSpec net;
   NetworkRole role;
-  if (!parse_role(o.role, &role)) {
+  if (!parse_network_role(o.role, &role) || std::find(std::begin(kRoles), std::end(kRoles), role) == std::end(kRoles)) {
     std::fprintf(stderr, "lmm import-holden: unknown role '%s'\n", o.role.c_str());
     return 2;
   }

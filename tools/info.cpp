@@ -18,15 +18,14 @@ bool wants_help(const std::vector<std::string>& args) {
   return false;
 }
 
-bool read_file(const std::string& path, std::vector<std::uint8_t>* out) {
-  std::FILE* f = std::fopen(path.c_str(), "rb");
-  if (!f) return false;
-  std::uint8_t buf[1 << 16];
-  std::size_t n;
-  while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) out->insert(out->end(), buf, buf + n);
-  const bool ok = !std::ferror(f);
-  std::fclose(f);
-  return ok;
+bool parse_network_role(const std::string& name, NetworkRole* role) {
+  for (int r = 0; r < kNetworkRoleCount; ++r) {
+    if (name == network_role_name(static_cast<NetworkRole>(r))) {
+      *role = static_cast<NetworkRole>(r);
+      return true;
+    }
+  }
+  return false;
 }
 
 std::optional<Model> load_model(const char* command, const std::string& path) {

@@ -1,5 +1,7 @@
 #include "model_writer.h"
 
+#include "files.h"
+
 #include <cstdio>
 #include <string>
 
@@ -91,16 +93,11 @@ std::vector<std::uint8_t> serialize(const ModelSpec& spec) {
 
 Status write_model_file(const std::string& path, const ModelSpec& spec) {
   const std::vector<std::uint8_t> bytes = serialize(spec);
-  const std::string tmp = path + ".tmp";
-  std::FILE* f = std::fopen(tmp.c_str(), "wb");
-  if (!f) return Status(ErrorCode::IoError, path + ": cannot write");
-  const bool written = std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size();
-  const bool closed = std::fclose(f) == 0;
-  if (!written || !closed || std::rename(tmp.c_str(), path.c_str()) != 0) {
-    std::remove(tmp.c_str());
-    return Status(ErrorCode::IoError, path + ": write failed");
-  }
-  return Status::success();
+  return write_file_atomically(path, [&](std::FILE* f) {
+    return std::fwrite(bytes.data(), 1, bytes.size(), f) == bytes.size()
+               ? Status::success()
+               : Status(ErrorCode::IoError, path + ": write failed");
+  });
 }
 
 namespace {

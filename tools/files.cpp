@@ -1,0 +1,33 @@
+#include "files.h"
+
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+
+namespace lmm::tools {
+
+bool read_file(const std::string& path, std::vector<std::uint8_t>* out) {
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) return false;
+  std::uint8_t buf[1 << 16];
+  std::size_t n;
+  while ((n = std::fread(buf, 1, sizeof buf, f)) > 0) out->insert(out->end(), buf, buf + n);
+  const bool ok = !std::ferror(f);
+  std::fclose(f);
+  return ok;
+}
+
+Status write_file_atomically(const std::string& path, const std::function<Status(std::FILE*)>& write) {
+  const std::string tmp = path + ".tmp" + std::to_string(static_cast<long>(::getpid()));
+  std::FILE* f = std::fopen(tmp.c_str(), "wbx");
+  if (!f) return Status(ErrorCode::IoError, "cannot write " + tmp + ": " + std::strerror(errno));
+  Status st = write(f);
+  if (std::fclose(f) != 0 && st) st = Status(ErrorCode::IoError, "write error on " + tmp + ": " + std::strerror(errno));
+  if (st && std::rename(tmp.c_str(), path.c_str()) != 0)
+    st = Status(ErrorCode::IoError, "cannot rename " + tmp + " to " + path + ": " + std::strerror(errno));
+  if (!st) std::remove(tmp.c_str());
+  return st;
+}
+
+}  // namespace lmm::tools

@@ -1,0 +1,23 @@
+// Whole files for the tools: read one, or write one so that nothing half-written is ever left at
+// its path (a temporary beside it, renamed into place).
+#pragma once
+
+#include <cstdint>
+#include <cstdio>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "lmm/status.h"
+
+namespace lmm::tools {
+
+// Appends the whole file at `path` to `out`; false when it cannot be opened or read.
+bool read_file(const std::string& path, std::vector<std::uint8_t>* out);
+
+// Writes `path` through PATH.tmp<pid> (created exclusively, so a stale one or a link is never
+// followed) renamed over it once `write` succeeds and the file is closed. On any failure the
+// temporary is removed, `path` is left as it was, and the Status names the file.
+Status write_file_atomically(const std::string& path, const std::function<Status(std::FILE*)>& write);
+
+}  // namespace lmm::tools
