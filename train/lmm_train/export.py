@@ -16,7 +16,7 @@ def skeleton_of(db: Database) -> lmmfile.Skeleton:
                             left_toe=r.get("left_toe", -1), right_toe=r.get("right_toe", -1))
 
 
-def _dense_layers(state: dict, prefix: str, count: int, hidden_activation: str) -> list:
+def dense_layers(state: dict, prefix: str, count: int, hidden_activation: str) -> list:
     out = []
     for i in range(count):
         w = state[f"{prefix}layers.{i}.weight"].numpy().astype(np.float32)
@@ -29,8 +29,8 @@ def _dense_layers(state: dict, prefix: str, count: int, hidden_activation: str) 
 def networks_from_checkpoint(ck: dict, latent: int) -> dict:
     norm = ck["norm"]
     cfg = ck["config"]
-    dec = _dense_layers(ck["decompressor"], "", len(cfg["decompressor_hidden"]) + 1, nets.DECOMPRESSOR_ACTIVATION)
-    comp = _dense_layers(ck["compressor"], "", len(cfg["compressor_hidden"]) + 1, nets.COMPRESSOR_ACTIVATION)
+    dec = dense_layers(ck["decompressor"], "", len(cfg["decompressor_hidden"]) + 1, nets.DECOMPRESSOR_ACTIVATION)
+    comp = dense_layers(ck["compressor"], "", len(cfg["compressor_hidden"]) + 1, nets.COMPRESSOR_ACTIVATION)
     decompressor = lmmfile.Network(
         role="decompressor", layers=dec,
         input_mean=np.concatenate([norm["x_mean"], np.zeros(latent, np.float32)]),

@@ -102,6 +102,90 @@ def dim_std(v: np.ndarray) -> np.ndarray:
     return v.std(axis=0).astype(np.float32)
 
 
+def optimiser(parameters, lr: float, weight_decay: float, lr_decay: float) -> tuple:
+    """AdamW (amsgrad, as the reference) over `parameters` and its exponential lr schedule."""
+    import torch
+    opt = torch.optim.AdamW(parameters, lr=lr, amsgrad=True, weight_decay=weight_decay)
+    return opt, torch.optim.lr_scheduler.ExponentialLR(opt, gamma=lr_decay)
+
+
+def save_state(state: dict, path: Path) -> Path:
+    """torch.save through a temporary file renamed into place (a crash leaves the old checkpoint)."""
+    import torch
+    tmp = path.with_name(path.name + ".tmp")
+    torch.save(state, tmp)
+    tmp.replace(path)
+    return path
+
+
+def loop_state(job) -> dict:
+    """What every training loop checkpoints besides its networks: the iteration count, the time
+    spent, the optimiser and schedule, and both random generators."""
+    return {"iteration": job.iteration, "elapsed": job.elapsed, "config": asdict(job.cfg),
+            "optimizer": job.optimizer.state_dict(), "scheduler": job.scheduler.state_dict(),
+            "rng": job.rng.bit_generator.state, "torch_rng": job.torch.get_rng_state()}
+
+
+def restore_loop_state(job, s: dict) -> None:
+    job.optimizer.load_state_dict(s["optimizer"])
+    job.scheduler.load_state_dict(s["scheduler"])
+    job.rng.bit_generator.state = s["rng"]
+    job.torch.set_rng_state(s["torch_rng"])
+    job.iteration = int(s["iteration"])
+    job.elapsed = float(s["elapsed"])
+
+
+def train_loop(job, total: int, keys: list, name: str, describe, after_step=None) -> dict:
+    """The training loop of every network: up to `total` iterations of job.losses(job.sample())
+    (a dict of tensors with "total"), AdamW steps, the lr decayed every cfg.decay_every, loss.csv
+    (the `keys`) every cfg.log_every, a progress line "NAME: ..." every 10 s (ending with
+    describe(L)), a checkpoint every cfg.checkpoint_every and at the end. `after_step()` runs
+    after each step, before the schedule's. The job has cfg, out, log, iteration, elapsed,
+    optimizer, scheduler, sample, losses and save_checkpoint, its networks in training mode."""
+    cfg = job.cfg
+    log_path = job.out / "loss.csv"
+    new_log = job.iteration == 0 or not log_path.exists()
+    f = open(log_path, "w" if new_log else "a", newline="")
+    writer = csv.writer(f)
+    if new_log:
+        writer.writerow(["iteration", "seconds", "lr", *keys])
+    t_start = time.time() - job.elapsed
+    t_print = 0.0
+    running = None
+    try:
+        while job.iteration < total:
+            L = job.losses(job.sample())
+            job.optimizer.zero_grad(set_to_none=True)
+            L["total"].backward()
+            job.optimizer.step()
+            job.iteration += 1
+            if after_step is not None:
+                after_step()
+            if job.iteration % cfg.decay_every == 0:
+                job.scheduler.step()
+            value = float(L["total"])
+            if not math.isfinite(value):
+                raise UserError(f"the loss became {value} at iteration {job.iteration}; lower --lr")
+            running = value if running is None else 0.98 * running + 0.02 * value
+            job.elapsed = time.time() - t_start
+            if job.iteration % cfg.log_every == 0:
+                writer.writerow([job.iteration, f"{job.elapsed:.2f}", f"{job.scheduler.get_last_lr()[0]:.6g}",
+                                 *[f"{float(L[k]):.6g}" if k in L else "" for k in keys]])
+            if time.time() - t_print > 10 or job.iteration == total:
+                t_print = time.time()
+                rate = job.iteration / max(job.elapsed, 1e-9)
+                eta = (total - job.iteration) / max(rate, 1e-9)
+                job.log(f"{name}: {job.iteration}/{total} ({rate:.1f} it/s, {job.elapsed / 60:.1f} min, "
+                        f"eta {eta / 60:.1f} min) loss {running:.4f} {describe(L)}")
+            if job.iteration % cfg.checkpoint_every == 0:
+                job.save_checkpoint()
+                f.flush()
+    finally:
+        f.close()
+    job.save_checkpoint()
+    return {"iterations": job.iteration, "seconds": job.elapsed}
+
+
 class Trainer:
     def __init__(self, db: Database, cfg: FitConfig, out_dir: Path, log=print):
         import torch
@@ -152,8 +236,7 @@ class Trainer:
         self.compressor = nets.compressor(db.y.shape[1] + self.Q.shape[1], cfg.latent, cfg.compressor_hidden)
         self.decompressor = nets.decompressor(db.x.shape[1], cfg.latent, db.y.shape[1], cfg.decompressor_hidden)
         params = list(self.compressor.parameters()) + list(self.decompressor.parameters())
-        self.optimizer = torch.optim.AdamW(params, lr=cfg.lr, amsgrad=True, weight_decay=cfg.weight_decay)
-        self.scheduler = torch.optim.lr_scheduler.ExponentialLR(self.optimizer, gamma=cfg.lr_decay)
+        self.optimizer, self.scheduler = optimiser(params, cfg.lr, cfg.weight_decay, cfg.lr_decay)
         self.rng = np.random.default_rng(cfg.seed)
         self.hard_p = None  # refresh_hard
         if not 0.0 <= cfg.hard_fraction < 1.0:
@@ -171,10 +254,8 @@ class Trainer:
 
     # -- checkpoints ---------------------------------------------------------------------------
     def state(self) -> dict:
-        return {"iteration": self.iteration, "elapsed": self.elapsed, "config": asdict(self.cfg),
+        return {**loop_state(self),
                 "compressor": self.compressor.state_dict(), "decompressor": self.decompressor.state_dict(),
-                "optimizer": self.optimizer.state_dict(), "scheduler": self.scheduler.state_dict(),
-                "rng": self.rng.bit_generator.state, "torch_rng": self.torch.get_rng_state(),
                 "norm": self.norm, "names": self.db.names, "parents": np.asarray(self.db.parents).tolist(),
                 "qat": self.fake_quant.state if self.fake_quant else None, "hard_p": self.hard_p}
 
@@ -189,22 +270,14 @@ class Trainer:
     def restart(self, parameters, lr: float) -> None:
         """A new optimiser over `parameters` at `lr`, with the schedule and the iteration count
         from zero (fine-tuning a resumed fit)."""
-        self.optimizer = self.torch.optim.AdamW(parameters, lr=lr, amsgrad=True, weight_decay=self.cfg.weight_decay)
-        self.scheduler = self.torch.optim.lr_scheduler.ExponentialLR(self.optimizer, gamma=self.cfg.lr_decay)
+        self.optimizer, self.scheduler = optimiser(parameters, lr, self.cfg.weight_decay, self.cfg.lr_decay)
         self.iteration, self.elapsed = 0, 0.0
 
     def save_checkpoint(self, path: Path | None = None) -> Path:
-        path = path or self.out / "checkpoint.pt"
-        tmp = path.with_name(path.name + ".tmp")
-        self.torch.save(self.state(), tmp)
-        tmp.replace(path)
-        return path
+        return save_state(self.state(), path or self.out / "checkpoint.pt")
 
     def resume(self, path: Path) -> None:
-        try:
-            s = self.torch.load(path)
-        except (OSError, RuntimeError) as e:
-            raise UserError(f"{path}: cannot read checkpoint ({e})") from None
+        s = load_checkpoint(path)
         if s["names"] != self.db.names:
             raise UserError(f"{path}: the checkpoint was trained on another skeleton")
         for key in ("latent", "compressor_hidden", "decompressor_hidden", "window"):
@@ -213,12 +286,7 @@ class Trainer:
                                 f"this run {getattr(self.cfg, key)}")
         self.compressor.load_state_dict(s["compressor"])
         self.decompressor.load_state_dict(s["decompressor"])
-        self.optimizer.load_state_dict(s["optimizer"])
-        self.scheduler.load_state_dict(s["scheduler"])
-        self.rng.bit_generator.state = s["rng"]
-        self.torch.set_rng_state(s["torch_rng"])
-        self.iteration = int(s["iteration"])
-        self.elapsed = float(s["elapsed"])
+        restore_loop_state(self, s)
         self.norm = s["norm"]
         self.norm.setdefault("out_std", self.norm["y_std"])  # checkpoints from before the option
         self.t_norm = {k: self.torch.as_tensor(v) for k, v in self.norm.items()}
@@ -327,52 +395,14 @@ class Trainer:
 
     # -- the loop ------------------------------------------------------------------------------
     def run(self, iterations: int | None = None) -> dict:
-        total = iterations or self.cfg.iterations
-        log_path = self.out / "loss.csv"
-        new_log = self.iteration == 0 or not log_path.exists()
-        f = open(log_path, "w" if new_log else "a", newline="")
-        writer = csv.writer(f)
-        keys = ["total", *WEIGHTS.keys()]
-        if new_log:
-            writer.writerow(["iteration", "seconds", "lr", *keys])
-        t_start = time.time() - self.elapsed
-        t_print = 0.0
-        running = None
         self.compressor.train()
         self.decompressor.train()
-        try:
-            while self.iteration < total:
-                L = self.losses(self.sample())
-                self.optimizer.zero_grad(set_to_none=True)
-                L["total"].backward()
-                self.optimizer.step()
-                self.iteration += 1
-                if self.cfg.hard_fraction > 0 and self.iteration % self.cfg.hard_every == 0:
-                    self.refresh_hard()
-                if self.iteration % self.cfg.decay_every == 0:
-                    self.scheduler.step()
-                value = float(L["total"])
-                if not math.isfinite(value):
-                    raise UserError(f"the loss became {value} at iteration {self.iteration}; lower --lr")
-                running = value if running is None else 0.98 * running + 0.02 * value
-                self.elapsed = time.time() - t_start
-                if self.iteration % self.cfg.log_every == 0:
-                    writer.writerow([self.iteration, f"{self.elapsed:.2f}", f"{self.scheduler.get_last_lr()[0]:.6g}",
-                                     *[f"{float(L[k]):.6g}" if k in L else "" for k in keys]])
-                if time.time() - t_print > 10 or self.iteration == total:
-                    t_print = time.time()
-                    rate = self.iteration / max(self.elapsed, 1e-9)
-                    eta = (total - self.iteration) / max(rate, 1e-9)
-                    self.log(f"fit: {self.iteration}/{total} ({rate:.1f} it/s, {self.elapsed / 60:.1f} min, "
-                             f"eta {eta / 60:.1f} min) loss {running:.4f} "
-                             f"fk pos {float(L.get('chr_pos', L['loc_pos'])) * 100:.2f} cm")
-                if self.iteration % self.cfg.checkpoint_every == 0:
-                    self.save_checkpoint()
-                    f.flush()
-        finally:
-            f.close()
-        self.save_checkpoint()
-        return {"iterations": self.iteration, "seconds": self.elapsed}
+
+        def after_step():
+            if self.cfg.hard_fraction > 0 and self.iteration % self.cfg.hard_every == 0:
+                self.refresh_hard()
+        return train_loop(self, iterations or self.cfg.iterations, ["total", *WEIGHTS.keys()], "fit",
+                          lambda L: f"fk pos {float(L.get('chr_pos', L['loc_pos'])) * 100:.2f} cm", after_step)
 
     def encode_all(self) -> np.ndarray:
         """z for every frame of the database."""
@@ -390,6 +420,32 @@ def load_checkpoint(path):
         return torch.load(path)
     except (OSError, RuntimeError) as e:
         raise UserError(f"{path}: cannot read checkpoint ({e})") from None
+
+
+def checkpoint_path(fit) -> Path:
+    """A fit's checkpoint: FIT/checkpoint.pt for a folder, else FIT itself."""
+    return Path(fit) / "checkpoint.pt" if Path(fit).is_dir() else Path(fit)
+
+
+def fit_latents(db: Database, fit, log=print) -> tuple:
+    """(checkpoint, z of every database frame) of a decompressor fit (its folder or checkpoint):
+    its latent.npy, or the checkpoint's compressor run over the database when there is none."""
+    path = checkpoint_path(fit)
+    ck = load_checkpoint(path)
+    if "compressor" not in ck or "decompressor" not in ck:
+        raise UserError(f"{path}: not a decompressor fit's checkpoint (no compressor / decompressor)")
+    if ck["names"] != db.names:
+        raise UserError(f"{fit} was trained on another skeleton than the database")
+    latent_path = path.parent / "latent.npy"
+    if latent_path.exists():
+        z = np.load(latent_path)
+    else:
+        trainer = Trainer(db, FitConfig(**ck["config"]), path.parent, log=log)
+        trainer.resume(path)
+        z = trainer.encode_all()
+    if z.shape[0] != db.frames:
+        raise UserError(f"{latent_path} has {z.shape[0]} latents for {db.frames} frames of the database")
+    return ck, z.astype(np.float32)
 
 
 def write_summary(out: Path, info: dict) -> None:
