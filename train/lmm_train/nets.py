@@ -1,5 +1,5 @@
-"""The Compressor (y, q -> z; ELU) and the Decompressor (x, z -> y; ReLU), as in the reference
-implementation's train_decompressor.py, with configurable widths."""
+"""The Compressor (y, q -> z; ELU), the Decompressor (x, z -> y; ReLU), the Stepper and the
+Projector (ReLU), as in the reference implementation's train_*.py, with configurable widths."""
 from __future__ import annotations
 
 import torch
@@ -37,3 +37,17 @@ def compressor(inputs: int, latent: int, hidden: list) -> MLP:
 
 def decompressor(features: int, latent: int, outputs: int, hidden: list) -> MLP:
     return MLP([features + latent, *hidden, outputs], DECOMPRESSOR_ACTIVATION)
+
+
+# The Stepper ((x, z) -> (dx, dz)) and the Projector (x -> (x, z)), as train_stepper.py and
+# train_projector.py.
+STEPPER_ACTIVATION = "relu"
+PROJECTOR_ACTIVATION = "relu"
+
+
+def stepper(features: int, latent: int, hidden: list) -> MLP:
+    return MLP([features + latent, *hidden, features + latent], STEPPER_ACTIVATION)
+
+
+def projector(features: int, latent: int, hidden: list) -> MLP:
+    return MLP([features, *hidden, features + latent], PROJECTOR_ACTIVATION)

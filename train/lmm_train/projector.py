@@ -1,0 +1,195 @@
+"""Training the Projector: a query feature vector x^ -> (x*, z*), the features and latent of the
+database frame nearest to it in the matcher's normalised feature space. As the reference
+implementation's train_projector.py: queries are database features plus noise of a random
+strength per sample, their targets found by an exact nearest-neighbour search, L1 losses on x
+and z (normalised) and on the query's distance to the projection against its distance to the
+true nearest frame. The loop, checkpoints, AdamW and the lr schedule are fit.py's."""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import fit, layouts
+from .database import Database
+from .errors import UserError
+from .stepper import _Job, x_std, z_std
+
+# Loss weights of the reference implementation (train_projector.py).
+WEIGHTS = {"xval": 1.0, "zval": 5.0, "dist": 0.3}
+
+
+@dataclass
+class ProjectorConfig:
+    iterations: int = 40000
+    batch: int = 32
+    lr: float = 1e-3
+    weight_decay: float = 1e-3
+    lr_decay: float = 0.99
+    decay_every: int = 1000
+    hidden: list = field(default_factory=lambda: [512, 512, 512, 512])
+    seed: int = 1234
+    threads: int = 1
+    checkpoint_every: int = 5000
+    log_every: int = 100
+
+
+def noisy_queries(x: np.ndarray, scale: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """The training queries of database features x [n, F]: x + scale * u * N(0, 1), u uniform in
+    [0, 1] per row (scale: x's per-dimension std). Export calibrates the int8 projector on them."""
+    u = rng.uniform(0.0, 1.0, size=(len(x), 1))
+    return (x + scale * u * rng.normal(size=x.shape)).astype(np.float32)
+
+
+def matcher_space(x: np.ndarray) -> tuple:
+    """(mean, scale) of the matcher's normalisation of the database features x: (x - mean) / scale."""
+    return x.mean(0).astype(np.float32), fit.matcher_scale(x, layouts.feature_layout())
+
+
+class NearestSearch:
+    """Exact nearest neighbours among `points` [N, D] by batched matrix products: squared
+    distances ||a||^2 - 2 a.b + ||b||^2 in float32 over `chunk` database rows at a time, then
+    every candidate within the float32 rounding bound of the row's minimum re-ranked by its
+    exact float64 distance (ties to the lowest index, as numpy's argmin)."""
+
+    def __init__(self, points: np.ndarray, chunk: int = 65536):
+        import torch
+        self.torch = torch
+        self.points64 = np.ascontiguousarray(points, np.float64)
+        self.points = torch.as_tensor(self.points64.astype(np.float32))
+        self.norms = (self.points * self.points).sum(dim=1)
+        self.chunk = chunk
+        # |error| of a float32 dot product of D terms <= D u |a||b|, each squared norm likewise:
+        # a bound on the computed distance's error of 4 (D + 2) u (||a||^2 + ||b||^2), doubled
+        # since both the minimum's and the candidate's distances are off.
+        self.eps = 8.0 * (points.shape[1] + 2) * float(np.finfo(np.float32).eps)
+        self.max_norm = float(self.norms.max()) if len(points) else 0.0
+
+    def __call__(self, queries: np.ndarray) -> np.ndarray:
+        torch = self.torch
+        q = torch.as_tensor(np.asarray(queries, np.float32))
+        qn = (q * q).sum(dim=1)
+        d = torch.cat([qn[:, None] - 2.0 * q @ self.points[s:s + self.chunk].T + self.norms[None, s:s + self.chunk]
+                       for s in range(0, len(self.points), self.chunk)], dim=1)
+        low = d.min(dim=1).values
+        tol = self.eps * (qn + self.max_norm) + 1e-30
+        rows, cols = torch.nonzero(d <= (low + tol)[:, None], as_tuple=True)
+        rows, cols = rows.numpy(), cols.numpy()
+        exact = np.square(np.asarray(queries, np.float64)[rows] - self.points64[cols]).sum(axis=1)
+        order = np.lexsort((cols, exact, rows))
+        rows, cols = rows[order], cols[order]
+        first = np.ones(len(rows), bool)
+        first[1:] = rows[1:] != rows[:-1]
+        return cols[first].astype(np.int64)
+
+
+class ProjectorTrainer(_Job):
+    name = "projector"
+    keys = list(WEIGHTS)
+
+    def __init__(self, db: Database, z: np.ndarray, cfg: ProjectorConfig, out_dir: Path, log=print):
+        from . import nets
+        x = db.x.astype(np.float64)
+        zz = np.asarray(z, np.float64)
+        m_mean, m_scale = matcher_space(db.x)
+        self.norm = {
+            "x_mean": x.mean(0).astype(np.float32), "x_std": x_std(x),
+            "z_mean": zz.mean(0).astype(np.float32), "z_std": z_std(zz),
+            "noise": x.std(0).astype(np.float32), "m_mean": m_mean, "m_scale": m_scale,
+        }
+        self.F = x.shape[1]
+        self._setup(db, z, cfg, out_dir, log, lambda: nets.projector(self.F, zz.shape[1], cfg.hidden))
+        self.search = NearestSearch((db.x - m_mean) / m_scale)
+
+    def sample(self) -> tuple:
+        idx = self.rng.integers(0, self.db.frames, size=self.cfg.batch)
+        q = noisy_queries(self.db.x[idx], self.norm["noise"], self.rng)
+        return q, self.search((q - self.norm["m_mean"]) / self.norm["m_scale"])
+
+    def project(self, q):
+        """(x*, z*) of queries q (a tensor [..., F])."""
+        n = self.t_norm
+        v = self.net((q - n["x_mean"]) / n["x_std"])
+        return v[..., :self.F] * n["x_std"] + n["x_mean"], v[..., self.F:] * n["z_std"] + n["z_mean"]
+
+    def losses(self, batch: tuple) -> dict:
+        torch = self.torch
+        n = self.t_norm
+        q_np, nearest = batch
+        q = torch.as_tensor(q_np)
+        idx = torch.as_tensor(nearest)
+        Xg, Zg = self.X[idx], self.Z[idx]
+        Xt, Zt = self.project(q)
+
+        def l1(a, b):
+            return torch.mean(torch.abs(a - b))
+
+        def dist(a):
+            return torch.sqrt(torch.sum(torch.square((a - q) / n["m_scale"]), dim=-1) + 1e-12)
+        L = {"xval": l1((Xg - n["x_mean"]) / n["x_std"], (Xt - n["x_mean"]) / n["x_std"]),
+             "zval": l1((Zg - n["z_mean"]) / n["z_std"], (Zt - n["z_mean"]) / n["z_std"]),
+             "dist": l1(dist(Xg), dist(Xt))}
+        L["total"] = sum(WEIGHTS[k] * v for k, v in L.items())
+        return L
+
+    @staticmethod
+    def describe(L) -> str:
+        return f"x {float(L['xval']):.4f} z {float(L['zval']):.4f} (normalised L1) dist {float(L['dist']):.4f}"
+
+
+def network(ck: dict):
+    """The .lmm Network of a projector checkpoint: input a query x^, output (x*, z*)."""
+    from . import export, lmmfile, nets
+    n = ck["norm"]
+    layers = export.dense_layers(ck["net"], "", len(ck["config"]["hidden"]) + 1, nets.PROJECTOR_ACTIVATION)
+    return lmmfile.Network(role="projector", layers=layers, input_mean=n["x_mean"], input_std=n["x_std"],
+                           output_mean=np.concatenate([n["x_mean"], n["z_mean"]]),
+                           output_std=np.concatenate([n["x_std"], n["z_std"]]))
+
+
+def time_search(db: Database, batch: int = 32, batches: int = 50, seed: int = 0) -> dict:
+    """ms per training batch of the nearest-neighbour search: the exact torch search against
+    sklearn's BallTree (or, without sklearn, scipy's cKDTree) on the same noisy queries in the
+    matcher's space; both must find the same frames."""
+    m_mean, m_scale = matcher_space(db.x)
+    points = ((db.x - m_mean) / m_scale).astype(np.float32)
+    rng = np.random.default_rng(seed)
+    noise = db.x.astype(np.float64).std(0).astype(np.float32)
+    queries = [(noisy_queries(db.x[rng.integers(0, db.frames, batch)], noise, rng) - m_mean) / m_scale
+               for _ in range(batches)]
+    t = time.perf_counter()
+    search = NearestSearch(points)
+    setup_exact = time.perf_counter() - t
+    t = time.perf_counter()
+    exact = [search(q) for q in queries]
+    ms_exact = (time.perf_counter() - t) * 1000 / batches
+    try:
+        from sklearn.neighbors import BallTree
+        name = "sklearn BallTree"
+        t = time.perf_counter()
+        tree = BallTree(points.astype(np.float64))
+        setup_tree = time.perf_counter() - t
+
+        def query(q):
+            return tree.query(q.astype(np.float64), k=1)[1][:, 0]
+    except ImportError:
+        try:
+            from scipy.spatial import cKDTree
+        except ImportError:
+            raise UserError("--time-search needs sklearn (python3-sklearn) or scipy (python3-scipy)") from None
+        name = "scipy cKDTree (sklearn is not installed)"
+        t = time.perf_counter()
+        tree = cKDTree(points.astype(np.float64))
+        setup_tree = time.perf_counter() - t
+
+        def query(q):
+            return tree.query(q.astype(np.float64), k=1)[1]
+    t = time.perf_counter()
+    found = [query(q) for q in queries]
+    ms_tree = (time.perf_counter() - t) * 1000 / batches
+    same = float(np.mean(np.concatenate([a == b for a, b in zip(exact, found)])))
+    return {"frames": int(db.frames), "dims": int(points.shape[1]), "batch": batch, "batches": batches,
+            "exact_torch_ms_per_batch": ms_exact, "exact_torch_setup_s": setup_exact,
+            "tree": name, "tree_ms_per_batch": ms_tree, "tree_setup_s": setup_tree, "same_answer_share": same}
