@@ -1,6 +1,8 @@
-"""The trainer's verbs: database, fit, export, evaluate, plot, bvh."""
+"""The trainer's verbs: database, fit, fit-stepper, fit-projector, export, quantise, evaluate,
+evaluate-full, plot."""
 from __future__ import annotations
 
+import argparse
 import json
 import sys
 import time
@@ -103,26 +105,76 @@ def cmd_finetune(args) -> int:
     return 0
 
 
+# -- fit-stepper, fit-projector -----------------------------------------------------------------
+
+def cmd_fit_extra(args) -> int:
+    """fit-stepper and fit-projector: the latents of a decompressor fit, then the network's own loop."""
+    from . import fit, projector, stepper
+    from .database import Database
+    db = Database.load(args.database)
+    if args.verb == "fit-projector" and args.time_search:
+        r = projector.time_search(db, batch=args.batch, batches=args.time_search)
+        print(json.dumps(r))
+        _log(f"fit-projector: nearest-neighbour search over {r['frames']} frames x {r['dims']} features, batch "
+             f"{r['batch']}: exact torch {r['exact_torch_ms_per_batch']:.2f} ms, {r['tree']} "
+             f"{r['tree_ms_per_batch']:.2f} ms per batch (same answer {r['same_answer_share'] * 100:.1f}%)")
+        return 0
+    if not args.out:
+        raise UserError("--out is required (unless --time-search)")
+    _, z = fit.fit_latents(db, args.fit, log=_log)
+    common = dict(iterations=args.iterations, batch=args.batch, lr=args.lr, weight_decay=args.weight_decay,
+                  lr_decay=args.lr_decay, decay_every=args.decay_every, hidden=_widths(args.hidden), seed=args.seed,
+                  threads=args.threads, checkpoint_every=args.checkpoint_every)
+    if min(args.iterations, args.batch, args.decay_every, args.checkpoint_every) <= 0 or not common["hidden"]:
+        raise UserError("--iterations, --batch, --decay-every, --checkpoint-every and --hidden must be positive")
+    if args.verb == "fit-stepper":
+        trainer = stepper.StepperTrainer(db, z, stepper.StepperConfig(window=args.window, **common), Path(args.out),
+                                         log=_log)
+    else:
+        trainer = projector.ProjectorTrainer(db, z, projector.ProjectorConfig(**common), Path(args.out), log=_log)
+    if args.resume:
+        trainer.resume(Path(args.resume))
+        _log(f"{args.verb}: resumed at iteration {trainer.iteration}")
+    result = trainer.run()
+    rate = result["iterations"] / max(result["seconds"], 1e-9)
+    fit.write_summary(args.out, {**result, "config": trainer.cfg.__dict__, "database": str(args.database),
+                                 "fit": str(args.fit), "frames": db.frames, "iterations_per_second": rate})
+    _log(f"{args.verb}: {result['iterations']} iterations in {result['seconds'] / 60:.1f} min -> "
+         f"{args.out}/checkpoint.pt")
+    if not args.no_plot:
+        from . import plots
+        plots.loss_curve(Path(args.out) / "loss.csv", Path(args.out) / "loss.png")
+        _log(f"{args.verb}: loss curve -> {args.out}/loss.png")
+    return 0
+
+
 # -- export -----------------------------------------------------------------------------------
+
+def _extra_networks(args, db, z) -> list:
+    """The stepper and projector networks of export's --stepper and --projector fits."""
+    from . import fit, projector, stepper
+    out = []
+    for role, src, module in (("stepper", args.stepper, stepper), ("projector", args.projector, projector)):
+        if not src:
+            continue
+        path = fit.checkpoint_path(src)
+        ck = fit.load_checkpoint(path)
+        if ck.get("role") != role:
+            raise UserError(f"{path}: not a {role} checkpoint (from fit-{role})")
+        if ck["names"] != db.names:
+            raise UserError(f"{path}: trained on another skeleton than {args.database}")
+        stepper.check_latents(ck, z, path)
+        out.append(module.network(ck))
+    return out
+
 
 def cmd_export(args) -> int:
     from . import export, fit, lmmfile
     from .database import Database
     db = Database.load(args.database)
-    ck = fit.load_checkpoint(Path(args.fit) / "checkpoint.pt" if Path(args.fit).is_dir() else args.fit)
-    fit_dir = Path(args.fit) if Path(args.fit).is_dir() else Path(args.fit).parent
-    if ck["names"] != db.names:
-        raise UserError(f"{args.fit} was trained on another skeleton than {args.database}")
-    latent_path = fit_dir / "latent.npy"
-    if latent_path.exists():
-        z = np.load(latent_path)
-    else:
-        trainer = fit.Trainer(db, fit.FitConfig(**ck["config"]), fit_dir, log=_log)
-        trainer.resume(fit_dir / "checkpoint.pt")
-        z = trainer.encode_all()
-    if z.shape[0] != db.frames:
-        raise UserError(f"{latent_path} has {z.shape[0]} latents for {db.frames} frames")
+    ck, z = fit.fit_latents(db, args.fit, log=_log)
     nets = export.networks_from_checkpoint(ck, z.shape[1])
+    extra = _extra_networks(args, db, z)
     networks = [nets["decompressor"]] + ([nets["compressor"]] if args.with_compressor else [])
     meta = {"seed": ck["config"]["seed"], "iterations": ck["iteration"], "database": Path(args.database).name,
             "fps": db.fps, "units": db.info.get("units", ""), "mirrored": db.info.get("mirrored", "")}
@@ -137,6 +189,10 @@ def cmd_export(args) -> int:
     if opts.x_dtype != "f32" or opts.z_dtype != "f32" or opts.int8:
         networks, x_t, z_t, notes = quantise.export_options(networks, db, z, opts)
         meta.update(notes)
+    if extra and opts.int8:
+        extra = [quantise.quantise_role(n, x_t, z_t, opts.calibration, opts.float_first) for n in extra]
+        meta.update({f"{n.role}_weights": quantise.weights_note(n) for n in extra})
+    networks += extra
     out = Path(args.out)
     n1 = lmmfile.write(out / "model.lmm", export.model_file(db, networks, z, meta, x_t, z_t))
     if args.no_raw:
@@ -160,6 +216,10 @@ def cmd_quantise(args) -> int:
     m.networks = [quantise.quantise_network(net, calib, percentile=args.calibration, float_first=not args.all_int8)] + \
         [n for n in m.networks if n.role != "decompressor"]
     m.metadata["weights"] = quantise.weights_note(m.networks[0])
+    for i, n in enumerate(m.networks):
+        if n.role in quantise.CALIBRATED_ROLES and all(l.weight.dtype == "f32" for l in n.layers):
+            m.networks[i] = quantise.quantise_role(n, db.x, db.z, args.calibration, not args.all_int8)
+            m.metadata[f"{n.role}_weights"] = quantise.weights_note(m.networks[i])
     n = lmmfile.write(args.out, m)
     _log(f"quantise: {args.out} ({n} bytes)")
     return 0
@@ -213,6 +273,32 @@ def cmd_evaluate(args) -> int:
                         title=f"original (top) and reconstructed (bottom); last: worst frame "
                               f"({pos.max():.1f} cm)")
         _log(f"evaluate: figure -> {args.figure}")
+    return 0
+
+
+def cmd_evaluate_full(args) -> int:
+    from . import evaluate_full, lmmfile
+    model = lmmfile.read(args.model)
+    raw = lmmfile.read(args.raw)
+    t = time.time()
+    s = evaluate_full.summary(model, raw, every=args.every)
+    s["seconds"] = round(time.time() - t, 2)
+    if args.json:
+        print(json.dumps(s))
+        return 0
+    print(f"{s['frames']} frames, every {s['every']}th; weights {s['weights_dtype']}")
+    print("stepper rollout (joint error, cm):")
+    for r in s["stepper"]:
+        if r["starts"] == 0:
+            print(f"  {r['frames_ahead']:3d} frames: no start with that many frames left in its clip")
+        else:
+            print(f"  {r['frames_ahead']:3d} frames: mean {r['mean_cm']:.3f}, p99 {r['p99_cm']:.3f}, "
+                  f"max {r['max_cm']:.2f} ({r['starts']} rollouts)")
+    print(f"projector (hit: within {evaluate_full.HIT_CM:g} cm mean joint error of the nearest frame's pose):")
+    for r in s["projector"]:
+        print(f"  noise {r['noise_std']:.1f} std: hits {r['hit_rate'] * 100:.1f}% of {r['queries']}, misses "
+              f"{r['miss_mean_cm']:.2f} cm, distance {r['projected_distance']:.3f} against the nearest's "
+              f"{r['nearest_distance']:.3f}")
     return 0
 
 
@@ -306,6 +392,38 @@ def _add_finetune(sub) -> None:
     q.set_defaults(func=cmd_finetune)
 
 
+def _add_fit_extra(sub, verb: str) -> None:
+    is_stepper = verb == "fit-stepper"
+    what = ("the Stepper: (x, z) -> the per-frame delta (dx, dz)" if is_stepper else
+            "the Projector: a query x -> (x, z) of the nearest database frame")
+    f = sub.add_parser(verb, help=f"train {what}", description=f"Train {what}, on the latents of a decompressor "
+                       "fit.", formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    f.add_argument("database", help=".npz from 'database'")
+    f.add_argument("fit", help="the decompressor fit's output folder (its latent.npy, or its checkpoint's compressor)")
+    f.add_argument("--out", help="output folder (checkpoint.pt, loss.csv, loss.png, fit.json); required unless "
+                   "--time-search" if not is_stepper else "output folder (checkpoint.pt, loss.csv, loss.png, "
+                   "fit.json)", required=is_stepper)
+    f.add_argument("--iterations", type=int, default=40000, help="training iterations in all")
+    f.add_argument("--batch", type=int, default=32, help="windows (stepper) or queries (projector) per batch")
+    if is_stepper:
+        f.add_argument("--window", type=int, default=20, help="frames rolled out per window (inside one clip)")
+    f.add_argument("--lr", type=float, default=1e-3, help="AdamW learning rate")
+    f.add_argument("--weight-decay", type=float, default=1e-3, help="AdamW weight decay")
+    f.add_argument("--lr-decay", type=float, default=0.99, help="multiply the lr by this every --decay-every")
+    f.add_argument("--decay-every", type=int, default=1000, help="iterations between lr decays")
+    f.add_argument("--hidden", default="512,512" if is_stepper else "512,512,512,512", help="hidden widths (ReLU)")
+    f.add_argument("--seed", type=int, default=1234, help="seed of the initial weights and the batches")
+    f.add_argument("--threads", type=int, default=1, help="torch threads")
+    f.add_argument("--checkpoint-every", type=int, default=5000, help="iterations between checkpoints")
+    f.add_argument("--resume", help="checkpoint to continue from (up to --iterations in all)")
+    f.add_argument("--no-plot", action="store_true", help="do not write loss.png")
+    if not is_stepper:
+        f.add_argument("--time-search", type=int, default=0, metavar="BATCHES",
+                       help="instead of training: time the exact nearest-neighbour search (torch) against sklearn's "
+                            "BallTree on this many batches of noisy queries, print JSON (FIT is not read)")
+    f.set_defaults(func=cmd_fit_extra)
+
+
 def _add_export(sub) -> None:
     e = sub.add_parser("export", help="write model.lmm and raw.lmm",
                        description="Write model.lmm (networks + x, z) and raw.lmm (x, y) from a fit.")
@@ -313,10 +431,12 @@ def _add_export(sub) -> None:
     e.add_argument("fit", help="the fit's output folder (or its checkpoint.pt)")
     e.add_argument("--out", required=True, help="output folder")
     e.add_argument("--with-compressor", action="store_true", help="also store the Compressor")
+    e.add_argument("--stepper", help="also store the Stepper of this fit-stepper folder (or checkpoint)")
+    e.add_argument("--projector", help="also store the Projector of this fit-projector folder (or checkpoint)")
     e.add_argument("--no-raw", action="store_true", help="write model.lmm only (raw.lmm depends on the database alone)")
     e.add_argument("--int8", action="store_true",
-                   help="int8 weights (post-training quantisation, or the scales of a 'finetune' fit); the first "
-                        "layer stays float32 unless --all-int8")
+                   help="int8 weights (post-training quantisation, or the scales of a 'finetune' fit; the stepper "
+                        "and projector by PTQ); the first layer stays float32 unless --all-int8")
     e.add_argument("--compact", action="store_true",
                    help="int8 weights, int8 x and int8 z: with a latent of 24 ('fit --latent 24') the smallest file "
                         "that stays under 1.5 cm on the demo data (27.7x, 0.96 cm; "
@@ -330,7 +450,9 @@ def _add_export(sub) -> None:
 
 def _add_quantise(sub) -> None:
     k = sub.add_parser("quantise", help="int8 post-training quantisation of a model file",
-                       description="Quantise a model's float32 decompressor to int8, calibrating on its database.")
+                       description="Quantise a model's float32 decompressor to int8, calibrating on its database "
+                                   "(x, z), and a float32 stepper (on x, z) and projector (on x with the training "
+                                   "queries' noise) likewise.")
     k.add_argument("model")
     k.add_argument("out")
     k.add_argument("--calibration", type=float, default=99.99, help="activation scale: this percentile of |input|")
@@ -353,6 +475,19 @@ def _add_evaluate(sub) -> None:
     v.set_defaults(func=cmd_evaluate)
 
 
+def _add_evaluate_full(sub) -> None:
+    from .evaluate_full import JSON_HELP
+    v = sub.add_parser("evaluate-full", help="stepper rollout error and projector accuracy of a model",
+                       description="Roll the stepper from every K-th frame and project noisy database queries; "
+                                   "decompress and compare with the raw database.", epilog=JSON_HELP,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    v.add_argument("model", help="model.lmm with a decompressor, a stepper and a projector")
+    v.add_argument("raw", help="raw.lmm (x, y) of the same database")
+    v.add_argument("--every", type=int, default=30, help="start a rollout / a query at every K-th frame (default 30)")
+    v.add_argument("--json", action="store_true", help="print one JSON object (keys below)")
+    v.set_defaults(func=cmd_evaluate_full)
+
+
 def _add_plot(sub) -> None:
     p = sub.add_parser("plot", help="loss-curve PNG of a fit", description="Plot a fit's loss.csv.")
     p.add_argument("fit", help="fit folder or loss.csv")
@@ -363,8 +498,11 @@ def _add_plot(sub) -> None:
 def add_verbs(sub) -> None:
     _add_database(sub)
     _add_fit(sub)
+    _add_fit_extra(sub, "fit-stepper")
+    _add_fit_extra(sub, "fit-projector")
     _add_finetune(sub)
     _add_export(sub)
     _add_quantise(sub)
     _add_evaluate(sub)
+    _add_evaluate_full(sub)
     _add_plot(sub)

@@ -189,6 +189,30 @@ def export_options(networks: list, db, z: np.ndarray, opts: QuantOptions) -> tup
     return networks, x_t, z_t, notes
 
 
+# The networks PTQ quantises besides the decompressor, each calibrated on what it will see.
+CALIBRATED_ROLES = ("stepper", "projector")
+
+
+def role_calibration(role: str, x: lmmfile.Tensor, z: lmmfile.Tensor, count: int = 50000) -> np.ndarray:
+    """The calibration inputs of a stepper (the stored x and z of a fixed random subset of frames,
+    as the decompressor's) or of a projector (those frames' x with the training queries' noise)."""
+    if role == "stepper":
+        return calibration_frames(x, z, count)
+    if role == "projector":
+        from .projector import noisy_queries
+        v = x.dequantised()
+        rng = np.random.default_rng(0)
+        rows = rng.choice(x.rows, size=min(x.rows, count), replace=False)
+        return noisy_queries(v[rows], v.astype(np.float64).std(0).astype(np.float32), rng)
+    raise ValueError(f"no calibration rule for a {role} network")
+
+
+def quantise_role(net: lmmfile.Network, x: lmmfile.Tensor, z: lmmfile.Tensor, percentile: float,
+                  float_first: bool) -> lmmfile.Network:
+    """PTQ of a stepper or projector network, calibrated on the database's stored x (and z)."""
+    return quantise_network(net, role_calibration(net.role, x, z), percentile=percentile, float_first=float_first)
+
+
 def weights_note(net: lmmfile.Network) -> str:
     """For the file's metadata: which layers are int8 and how their input scales were chosen."""
     kinds = ", ".join(f"layer {i + 1} {'int8' if l.weight.dtype == 'i8' else 'float32'}"
