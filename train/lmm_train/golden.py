@@ -18,15 +18,21 @@ FLOAT_CASES = {
     "decompressor_59_512_338": ("decompressor", [59, 512, 338], "relu"),
     "odd_sizes_relu": ("decompressor", [30, 37, 19, 68], "relu"),
     "compressor_elu": ("compressor", [68, 48, 48, 3], "elu"),
+    # (x, z) -> (dx, dz) with a latent of 5, and x -> (x, z) with a latent of 7
+    "stepper_32_40_24_32": ("stepper", [32, 40, 24, 32], "relu"),
+    "projector_27_36_20_28_34": ("projector", [27, 36, 20, 28, 34], "relu"),
 }
 
 
 def _model_for(role: str, sizes: list, activation: str, seed: int) -> lmmfile.ModelFile:
     rng = np.random.default_rng(seed)
     net = testmodel.random_network(role, sizes, rng, activation)
+    features = layouts.feature_layout().size
     if role == "decompressor":
         joints = layouts.joints_from_pose_size(sizes[-1])
-        z = sizes[0] - layouts.feature_layout().size
+        z = sizes[0] - features
+    elif role in ("stepper", "projector"):  # (x, z) or x in, (x, z) out; any skeleton
+        joints, z = 5, sizes[-1] - features
     else:  # compressor: y in, z out
         joints = layouts.joints_from_pose_size(sizes[0])
         z = sizes[-1]
@@ -58,10 +64,10 @@ def write_float_case(out: Path, name: str, role: str, sizes: list, activation: s
                               "activation": activation, "seed": seed, "computed_by": "numpy float64"})
 
 
-def write_int8_case(out: Path, name: str, sizes: list, seed: int, rows: int = 32) -> None:
-    """A post-training-quantised decompressor and the trainer's exact emulation of the runtime."""
+def write_int8_case(out: Path, name: str, sizes: list, seed: int, rows: int = 32, role: str = "decompressor") -> None:
+    """A post-training-quantised network and the trainer's exact emulation of the runtime."""
     from . import quantise
-    m = _model_for("decompressor", sizes, "relu", seed)
+    m = _model_for(role, sizes, "relu", seed)
     rng = np.random.default_rng(seed + 2000)
     net = m.networks[0]
     calib = (net.input_mean + net.input_std * rng.normal(size=(2000, sizes[0]))).astype(np.float32)
@@ -72,11 +78,14 @@ def write_int8_case(out: Path, name: str, sizes: list, seed: int, rows: int = 32
     lmmfile.write(out / f"{name}.lmm", m)
     inputs.tofile(out / f"{name}.in.f32")
     outputs.tofile(out / f"{name}.out.f32")
-    write_meta(out, name, m, {"role": "decompressor", "rows": rows, "inputs": sizes[0], "outputs": sizes[-1],
+    write_meta(out, name, m, {"role": role, "rows": rows, "inputs": sizes[0], "outputs": sizes[-1],
                               "computed_by": "numpy int8 emulation"})
 
 
 INT8_CASES = {"int8_decompressor_59_512_338": [59, 512, 338], "int8_odd_30_37_19_68": [30, 37, 19, 68]}
+# int8 networks of the other roles: not named int8_*, which the C++ tests decompress as decompressors.
+INT8_ROLE_CASES = {"stepper_int8_32_40_24_32": ("stepper", [32, 40, 24, 32]),
+                   "projector_int8_27_36_20_28_34": ("projector", [27, 36, 20, 28, 34])}
 
 
 def write_all(out) -> list:
@@ -88,6 +97,9 @@ def write_all(out) -> list:
         names.append(name)
     for i, (name, sizes) in enumerate(INT8_CASES.items()):
         write_int8_case(out, name, sizes, seed=200 + i)
+        names.append(name)
+    for i, (name, (role, sizes)) in enumerate(INT8_ROLE_CASES.items()):
+        write_int8_case(out, name, sizes, seed=300 + i, role=role)
         names.append(name)
     from . import golden_torch  # trained-model golden vectors (PyTorch outputs)
     names += golden_torch.write_all(out)
