@@ -124,7 +124,8 @@ def cmd_fit_extra(args) -> int:
     _, z = fit.fit_latents(db, args.fit, log=_log)
     common = dict(iterations=args.iterations, batch=args.batch, lr=args.lr, weight_decay=args.weight_decay,
                   lr_decay=args.lr_decay, decay_every=args.decay_every, hidden=_widths(args.hidden), seed=args.seed,
-                  threads=args.threads, checkpoint_every=args.checkpoint_every)
+                  threads=args.threads, checkpoint_every=args.checkpoint_every,
+                  log_every=min(stepper.StepperConfig.log_every, max(args.iterations, 1)))  # a short run logs too
     if min(args.iterations, args.batch, args.decay_every, args.checkpoint_every) <= 0 or not common["hidden"]:
         raise UserError("--iterations, --batch, --decay-every, --checkpoint-every and --hidden must be positive")
     if args.verb == "fit-stepper":
