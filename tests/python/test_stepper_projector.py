@@ -88,8 +88,13 @@ def test_exact_search_equals_a_brute_force_argmin(work):
     points[1500:1600] = points[1400:1500]                               # exact duplicates: the lower index wins
     queries = np.concatenate([points[[5, 1450, 1550]] + 0, points[:200] + rng.normal(0, 1e-3, (200, 27)),
                               rng.normal(size=(100, 27)) * 5 + 40]).astype(np.float32)
-    found = projector.NearestSearch(points, chunk=700)(queries)
+    search = projector.NearestSearch(points, chunk=700)
+    found = search(queries)
     np.testing.assert_array_equal(found, brute_force(points, queries))
+    np.testing.assert_array_equal(search(queries, cells=50 * 3000), found)  # 50 queries at a time
+    # Far from the origin with neighbours 1e-3 apart: float32 distances alone would pick at random.
+    far, far_q = points * 2e-4 + 1000, queries * 2e-4 + 1000
+    np.testing.assert_array_equal(projector.NearestSearch(far)(far_q), brute_force(far, far_q))
     assert list(found[:3]) == [5, 1450, 1450]
     db = work["db"]
     mean, scale = projector.matcher_space(db.x)
@@ -247,3 +252,15 @@ def test_the_verbs_train_and_resume(work, tmp_path):
                  "--hidden", "16", "--iterations", "100", "--checkpoint-every", "50"]) == 0
     assert (tmp_path / "p" / "loss.png").stat().st_size > 0
     assert len(loss_column(tmp_path / "p" / "loss.csv", "dist")) == 1
+
+
+@pytest.mark.parametrize("verb", ["fit-stepper", "fit-projector", "evaluate-full"])
+def test_help_shows_the_defaults(verb):
+    r = subprocess.run([sys.executable, "-m", "lmm_train", verb, "--help"], capture_output=True, text=True, check=True)
+    text = " ".join(r.stdout.split())
+    if verb == "evaluate-full":
+        assert "(default 30)" in text and "hit_rate" in text and "frames_ahead" in text
+    else:
+        for default in ("40000", "0.001", "1234", "5000", "(default: 32)"):
+            assert default in text, default
+        assert ("512,512,512,512" in text) == (verb == "fit-projector")

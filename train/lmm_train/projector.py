@@ -51,7 +51,7 @@ def matcher_space(x: np.ndarray) -> tuple:
 class NearestSearch:
     """Exact nearest neighbours among `points` [N, D] by batched matrix products: squared
     distances ||a||^2 - 2 a.b + ||b||^2 in float32 over `chunk` database rows at a time, then
-    every candidate within the float32 rounding bound of the row's minimum re-ranked by its
+    every candidate within the float32 rounding bound of its query's minimum re-ranked by its
     exact float64 distance (ties to the lowest index, as numpy's argmin)."""
 
     def __init__(self, points: np.ndarray, chunk: int = 65536):
@@ -61,22 +61,29 @@ class NearestSearch:
         self.points = torch.as_tensor(self.points64.astype(np.float32))
         self.norms = (self.points * self.points).sum(dim=1)
         self.chunk = chunk
-        # |error| of a float32 dot product of D terms <= D u |a||b|, each squared norm likewise:
-        # a bound on the computed distance's error of 4 (D + 2) u (||a||^2 + ||b||^2), doubled
-        # since both the minimum's and the candidate's distances are off.
+        # Each computed ||b||^2 - 2 a.b is off by at most 2 (D + 2) u (||a||^2 + ||b||^2) (D terms,
+        # u = eps / 2), the true nearest lies within twice that of the computed minimum: the bound
+        # below, 8 (D + 2) eps (||a||^2 + max ||b||^2), has a margin of 4 on it.
         self.eps = 8.0 * (points.shape[1] + 2) * float(np.finfo(np.float32).eps)
         self.max_norm = float(self.norms.max()) if len(points) else 0.0
 
-    def __call__(self, queries: np.ndarray) -> np.ndarray:
+    def __call__(self, queries: np.ndarray, cells: int = 1 << 24) -> np.ndarray:
+        """The index of each query's nearest point, `cells` distances (queries x points) at a time."""
+        rows = max(1, cells // max(len(self.points), 1))
+        if len(queries) > rows:
+            return np.concatenate([self(queries[i:i + rows]) for i in range(0, len(queries), rows)])
         torch = self.torch
         q = torch.as_tensor(np.asarray(queries, np.float32))
         qn = (q * q).sum(dim=1)
-        d = torch.cat([qn[:, None] - 2.0 * q @ self.points[s:s + self.chunk].T + self.norms[None, s:s + self.chunk]
-                       for s in range(0, len(self.points), self.chunk)], dim=1)
-        low = d.min(dim=1).values
-        tol = self.eps * (qn + self.max_norm) + 1e-30
-        rows, cols = torch.nonzero(d <= (low + tol)[:, None], as_tuple=True)
-        rows, cols = rows.numpy(), cols.numpy()
+        # ||b||^2 - 2 a.b as [points, queries] (the fast layout of the product), chunk by chunk;
+        # ||a||^2 is the same for every point of a query.
+        parts = [torch.addmm(self.norms[s:s + self.chunk, None], self.points[s:s + self.chunk], q.T, alpha=-2.0)
+                 for s in range(0, len(self.points), self.chunk)]
+        low = torch.stack([d.amin(dim=0) for d in parts]).amin(dim=0)
+        limit = low + self.eps * (qn + self.max_norm) + 1e-30
+        hits = [torch.nonzero(d <= limit[None, :]) for d in parts]
+        cols = np.concatenate([h[:, 0].numpy() + k * self.chunk for k, h in enumerate(hits)])
+        rows = np.concatenate([h[:, 1].numpy() for h in hits])
         exact = np.square(np.asarray(queries, np.float64)[rows] - self.points64[cols]).sum(axis=1)
         order = np.lexsort((cols, exact, rows))
         rows, cols = rows[order], cols[order]
