@@ -12,6 +12,7 @@ add_library(lmm STATIC
   format/reference.cpp
   format/inspect.cpp
   kernels/dispatch.cpp
+  network.cpp
   decompress.cpp
   pose/pose.cpp)
 add_library(lmm::lmm ALIAS lmm)

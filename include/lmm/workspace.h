@@ -1,5 +1,6 @@
-// Caller-owned scratch memory for the decompression calls. Build one per thread (a Model is
-// shared, a Workspace is not), once, outside the hot path: the calls themselves never allocate.
+// Caller-owned scratch memory for the calls that run a network (decompress, step, project and
+// their batch forms). Build one per thread (a Model is shared, a Workspace is not), once, outside
+// the hot path: the calls themselves never allocate.
 #pragma once
 
 #include <cstddef>
@@ -17,8 +18,9 @@ struct WorkspaceAccess;
 class Workspace {
  public:
   Workspace() noexcept = default;
-  // Room for every network of `model`, for batches of up to `max_batch` rows. Batch calls with
-  // more rows than that are processed max_batch rows at a time. If the allocation fails, the
+  // Room for every network of `model` (the widest layer and input of any of them), for batches
+  // of up to `max_batch` rows. Batch calls with more rows than that are processed max_batch rows
+  // at a time. If the allocation fails, the
   // workspace is empty (max_batch() == 0) and calls using it return WorkspaceTooSmall.
   explicit Workspace(const Model& model, std::size_t max_batch = 1) noexcept;
   Workspace(Workspace&&) noexcept = default;
