@@ -14,6 +14,7 @@ add_library(lmm STATIC
   kernels/dispatch.cpp
   network.cpp
   decompress.cpp
+  matching.cpp
   pose/pose.cpp)
 add_library(lmm::lmm ALIAS lmm)
 add_dependencies(lmm lmm_schema_cpp)

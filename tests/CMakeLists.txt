@@ -27,6 +27,7 @@ add_executable(lmm_tests
   cpp/test_decompress.cpp
   cpp/test_golden.cpp
   cpp/test_int8.cpp
+  cpp/test_matching.cpp
   cpp/test_layouts.cpp
   cpp/alloc_hook.cpp)
 target_include_directories(lmm_tests PRIVATE cpp)

@@ -3,6 +3,7 @@
 
 #include "lmm/decompress.h"
 #include "lmm/kernel_path.h"
+#include "lmm/matching.h"
 #include "lmm/model.h"
 #include "lmm/pose.h"
 #include "lmm/reference.h"

@@ -15,37 +15,9 @@ using namespace lmm;
 
 namespace {
 
-// Symmetric per-row int8 weights, and fixed activation scales (signed first layer, then ReLU).
-void quantise_spec(tools::ModelSpec& s, float in_scale = 0.03f, float hidden_scale = 0.02f) {
-  for (tools::NetworkSpec& n : s.networks) {
-    for (std::size_t l = 0; l < n.layers.size(); ++l) {
-      tools::LayerSpec& layer = n.layers[l];
-      tools::TensorSpec& w = layer.weight;
-      w.scales.assign(w.rows, 1.0f);
-      w.i8.assign(w.f32.size(), 0);
-      for (std::uint32_t r = 0; r < w.rows; ++r) {
-        float amax = 0.0f;
-        for (std::uint32_t c = 0; c < w.cols; ++c) amax = std::max(amax, std::fabs(w.f32[r * w.cols + c]));
-        const float scale = amax > 0 ? amax / 127.0f : 1.0f;
-        w.scales[r] = scale;
-        for (std::uint32_t c = 0; c < w.cols; ++c)
-          w.i8[r * w.cols + c] = static_cast<std::int8_t>(std::lround(w.f32[r * w.cols + c] / scale));
-      }
-      if (w.rows > 2)  // one all-zero output channel
-        for (std::uint32_t c = 0; c < w.cols; ++c) w.i8[w.cols + c] = 0;
-      w.f32.clear();
-      w.dtype = tools::SpecDType::I8;
-      layer.quantised_input = true;
-      layer.input_scale = l == 0 ? in_scale : hidden_scale;
-      layer.input_qmin = l == 0 ? -127 : 0;
-      layer.input_qmax = 127;
-    }
-  }
-}
-
 tools::ModelSpec int8_spec(unsigned seed, const std::vector<std::uint32_t>& hidden, std::uint32_t z) {
   tools::ModelSpec s = test::small_spec(seed, 6, z, hidden, 8);
-  quantise_spec(s);
+  test::quantise_spec(s);
   return s;
 }
 
@@ -102,6 +74,8 @@ TEST(Int8, EveryPathIsBitIdenticalToTheReference) {
   }
 }
 
+// Every int8 golden case, whatever its role: each row through evaluate_network (the single-row
+// kernels), and all rows at once through the role's batch call.
 TEST(Int8, RuntimeMatchesTheTrainersEmulationBitForBit) {
   ASSERT_FALSE(test::golden_dir().empty()) << "LMM_GOLDEN_DIR is not set (ctest's golden fixture sets it)";
   int cases = 0;
@@ -109,38 +83,69 @@ TEST(Int8, RuntimeMatchesTheTrainersEmulationBitForBit) {
   std::string line;
   while (std::getline(index, line)) {
     std::istringstream ls(line);
-    std::string name, role;
+    std::string name, role_name;
     std::size_t rows = 0, inputs = 0, outputs = 0;
-    if (!(ls >> name >> role >> rows >> inputs >> outputs) || name.rfind("int8_", 0) != 0) continue;
+    if (!(ls >> name >> role_name >> rows >> inputs >> outputs) || name.rfind("int8_", 0) != 0) continue;
     ++cases;
+    NetworkRole role = NetworkRole::Decompressor;
+    ASSERT_TRUE(test::role_named(role_name, &role)) << name << ": unknown role " << role_name;
     const std::string base = test::golden_dir() + "/" + name;
     const std::vector<float> in = test::read_floats(base + ".in.f32"), expected = test::read_floats(base + ".out.f32");
     ASSERT_EQ(in.size(), rows * inputs);
+    ASSERT_EQ(expected.size(), rows * outputs);
     for (KernelPath path : available_kernel_paths()) {
       SCOPED_TRACE(name + " on " + kernel_path_name(path));
       LoadOptions o;
       o.kernel_path = path;
       auto m = Model::load_file(base + ".lmm", o);
       ASSERT_TRUE(m.ok()) << m.status().message();
-      const std::size_t xs = m->feature_size(), zs = m->latent_size();
-      ASSERT_EQ(xs + zs, inputs);
-      std::vector<float> x, z, y(rows * outputs);
-      for (std::size_t r = 0; r < rows; ++r) {
-        x.insert(x.end(), in.begin() + static_cast<std::ptrdiff_t>(r * inputs),
-                 in.begin() + static_cast<std::ptrdiff_t>(r * inputs + xs));
-        z.insert(z.end(), in.begin() + static_cast<std::ptrdiff_t>(r * inputs + xs),
-                 in.begin() + static_cast<std::ptrdiff_t>((r + 1) * inputs));
-      }
       Workspace ws(*m, rows);
-      ASSERT_TRUE(decompress_batch(*m, rows, x, z, ws, y).ok());
-      EXPECT_EQ(std::memcmp(y.data(), expected.data(), y.size() * sizeof(float)), 0) << "batch differs";
       std::vector<float> single(outputs);
       for (std::size_t r = 0; r < rows; ++r) {
-        ASSERT_TRUE(decompress(*m, Span<const float>(x.data() + r * xs, xs), Span<const float>(z.data() + r * zs, zs),
-                               ws, single)
-                        .ok());
+        ASSERT_TRUE(evaluate_network(*m, role, Span<const float>(in.data() + r * inputs, inputs), ws, single).ok());
         EXPECT_EQ(std::memcmp(single.data(), expected.data() + r * outputs, outputs * sizeof(float)), 0) << "row " << r;
       }
+      const std::size_t xs = m->feature_size(), zs = m->latent_size();
+      // The role's batch call, and what it gives as `expected` says it: rows of `got`.
+      std::vector<float> got(rows * outputs), want = expected;
+      switch (role) {
+        case NetworkRole::Decompressor:
+        case NetworkRole::Stepper: {
+          ASSERT_EQ(xs + zs, inputs);
+          std::vector<float> x, z;
+          for (std::size_t r = 0; r < rows; ++r) {
+            x.insert(x.end(), in.begin() + static_cast<std::ptrdiff_t>(r * inputs),
+                     in.begin() + static_cast<std::ptrdiff_t>(r * inputs + xs));
+            z.insert(z.end(), in.begin() + static_cast<std::ptrdiff_t>(r * inputs + xs),
+                     in.begin() + static_cast<std::ptrdiff_t>((r + 1) * inputs));
+          }
+          if (role == NetworkRole::Decompressor) {
+            ASSERT_TRUE(decompress_batch(*m, rows, x, z, ws, got).ok());
+            break;
+          }
+          // The stepper's outputs are deltas: step_batch gives x + dx and z + dz.
+          std::vector<float> xn(rows * xs), zn(rows * zs);
+          ASSERT_TRUE(step_batch(*m, rows, x, z, ws, xn, zn).ok());
+          for (std::size_t r = 0; r < rows; ++r) {
+            for (std::size_t k = 0; k < xs + zs; ++k) {
+              got[r * outputs + k] = k < xs ? xn[r * xs + k] : zn[r * zs + k - xs];
+              want[r * outputs + k] += in[r * inputs + k];
+            }
+          }
+          break;
+        }
+        case NetworkRole::Projector: {
+          ASSERT_EQ(xs, inputs);
+          std::vector<float> xo(rows * xs), zo(rows * zs);
+          ASSERT_TRUE(project_batch(*m, rows, in, ws, xo, zo).ok());
+          for (std::size_t r = 0; r < rows; ++r)
+            for (std::size_t k = 0; k < xs + zs; ++k)
+              got[r * outputs + k] = k < xs ? xo[r * xs + k] : zo[r * zs + k - xs];
+          break;
+        }
+        case NetworkRole::Compressor: continue;  // no batch call: evaluate_network above is its API
+      }
+      EXPECT_EQ(std::memcmp(got.data(), want.data(), got.size() * sizeof(float)), 0) << "batch differs";
     }
   }
   EXPECT_GE(cases, 2);
@@ -197,7 +202,7 @@ TEST(Int8, FloatFirstLayerBeforeInt8LayersMatchesTheReferenceOnEveryPath) {
   for (std::size_t si = 0; si < shapes.size(); ++si) {
     tools::ModelSpec spec = test::small_spec(71 + static_cast<unsigned>(si), 6, 5, shapes[si], 8);
     const tools::LayerSpec first = spec.networks[0].layers[0];
-    quantise_spec(spec);
+    test::quantise_spec(spec);
     spec.networks[0].layers[0] = first;
     for (KernelPath path : available_kernel_paths()) {
       SCOPED_TRACE("shape " + std::to_string(si) + " on " + kernel_path_name(path));

@@ -29,13 +29,6 @@ std::vector<GoldenCase> golden_cases() {
   return cases;
 }
 
-NetworkRole role_of(const std::string& r) {
-  if (r == "compressor") return NetworkRole::Compressor;
-  if (r == "stepper") return NetworkRole::Stepper;
-  if (r == "projector") return NetworkRole::Projector;
-  return NetworkRole::Decompressor;
-}
-
 }  // namespace
 
 TEST(Reference, MatchesNumpyOnTrainerWrittenModels) {
@@ -45,6 +38,8 @@ TEST(Reference, MatchesNumpyOnTrainerWrittenModels) {
   for (const GoldenCase& c : cases) {
     if (c.name.rfind("torch_", 0) == 0) continue;  // PyTorch outputs: test_golden.cpp
     SCOPED_TRACE(c.name);
+    NetworkRole role = NetworkRole::Decompressor;
+    ASSERT_TRUE(test::role_named(c.role, &role)) << "unknown role " << c.role;
     auto model = Model::load_file(test::golden_dir() + "/" + c.name + ".lmm");
     ASSERT_TRUE(model.ok()) << model.status().message();
     const std::vector<float> in = test::read_floats(test::golden_dir() + "/" + c.name + ".in.f32");
@@ -53,8 +48,7 @@ TEST(Reference, MatchesNumpyOnTrainerWrittenModels) {
     ASSERT_EQ(expected.size(), c.rows * c.outputs);
     std::vector<float> out(c.outputs);
     for (std::size_t r = 0; r < c.rows; ++r) {
-      ASSERT_TRUE(
-          reference_evaluate(*model, role_of(c.role), Span<const float>(in.data() + r * c.inputs, c.inputs), out).ok());
+      ASSERT_TRUE(reference_evaluate(*model, role, Span<const float>(in.data() + r * c.inputs, c.inputs), out).ok());
       for (std::size_t o = 0; o < c.outputs; ++o) {
         const float e = expected[r * c.outputs + o];
         ASSERT_NEAR(out[o], e, 1e-5 * std::max(1.0f, std::fabs(e))) << "row " << r << " output " << o;

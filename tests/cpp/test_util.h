@@ -1,6 +1,8 @@
 // Helpers shared by the C++ tests: random model specs and loading from bytes.
 #pragma once
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <cstdlib>
 #include <random>
@@ -84,6 +86,46 @@ inline tools::ModelSpec small_spec(unsigned seed = 1, std::uint32_t joints = 4, 
     s.db_z = zt;
   }
   return s;
+}
+
+// Every network of `s` as int8: symmetric per-row int8 weights (one all-zero output channel
+// where there are more than two) and fixed activation scales (signed first layer, then ReLU).
+inline void quantise_spec(tools::ModelSpec& s, float in_scale = 0.03f, float hidden_scale = 0.02f) {
+  for (tools::NetworkSpec& n : s.networks) {
+    for (std::size_t l = 0; l < n.layers.size(); ++l) {
+      tools::LayerSpec& layer = n.layers[l];
+      tools::TensorSpec& w = layer.weight;
+      w.scales.assign(w.rows, 1.0f);
+      w.i8.assign(w.f32.size(), 0);
+      for (std::uint32_t r = 0; r < w.rows; ++r) {
+        float amax = 0.0f;
+        for (std::uint32_t c = 0; c < w.cols; ++c) amax = std::max(amax, std::fabs(w.f32[r * w.cols + c]));
+        const float scale = amax > 0 ? amax / 127.0f : 1.0f;
+        w.scales[r] = scale;
+        for (std::uint32_t c = 0; c < w.cols; ++c)
+          w.i8[r * w.cols + c] = static_cast<std::int8_t>(std::lround(w.f32[r * w.cols + c] / scale));
+      }
+      if (w.rows > 2)  // one all-zero output channel
+        for (std::uint32_t c = 0; c < w.cols; ++c) w.i8[w.cols + c] = 0;
+      w.f32.clear();
+      w.dtype = tools::SpecDType::I8;
+      layer.quantised_input = true;
+      layer.input_scale = l == 0 ? in_scale : hidden_scale;
+      layer.input_qmin = l == 0 ? -127 : 0;
+      layer.input_qmax = 127;
+    }
+  }
+}
+
+// The role network_role_name calls `name` (the golden index's role column); false when none.
+inline bool role_named(const std::string& name, NetworkRole* role) {
+  for (int r = 0; r < kNetworkRoleCount; ++r) {
+    if (name == network_role_name(static_cast<NetworkRole>(r))) {
+      *role = static_cast<NetworkRole>(r);
+      return true;
+    }
+  }
+  return false;
 }
 
 inline Result<Model> load_spec(const tools::ModelSpec& spec, LoadOptions options = {}) {
