@@ -129,6 +129,15 @@ std::string read_network(Reader& r, NetworkSpec* net) {
   return {};
 }
 
+// The reference's stepper outputs velocities per second: its controller integrates them as
+// x += dt * output with dt = 1 / 60. lmm's Stepper gives the per-frame delta (x_next = x + dx,
+// no dt anywhere), so the output normalisation is scaled by one frame at the LaFAN1 rate: the
+// network then outputs output * std / 60 + mean / 60, the reference's velocity times dt.
+void velocities_to_per_frame_deltas(NetworkSpec* net) {
+  for (float& m : net->output_mean) m /= kLafanFps;
+  for (float& s : net->output_std) s /= kLafanFps;
+}
+
 std::int16_t lafan_joint(const char* name) {
   for (std::size_t j = 0; j < kLafanJoints; ++j)
     if (std::strcmp(kLafanNames[j], name) == 0) return static_cast<std::int16_t>(j);
@@ -161,8 +170,9 @@ int command_import_holden(const std::vector<std::string>& args) {
         "Converts a network file of the reference implementation (Holden's Motion-Matching:\n"
         "decompressor.bin, stepper.bin, projector.bin) into an lmm model with the LaFAN1 skeleton,\n"
         "the standard x layout and a latent of %u. The role defaults from the file name\n"
-        "(decompressor when it names none).\n",
-        kUsage, kHoldenLatent);
+        "(decompressor when it names none). A stepper's outputs, velocities per second in the\n"
+        "reference, are stored as per-frame deltas (divided by its %g fps).\n",
+        kUsage, kHoldenLatent, double(kLafanFps));
     return 0;
   }
   Options o;
@@ -184,6 +194,7 @@ int command_import_holden(const std::vector<std::string>& args) {
     std::fprintf(stderr, "lmm import-holden: %s: %s\n", o.in.c_str(), problem.c_str());
     return 1;
   }
+  if (role == NetworkRole::Stepper) velocities_to_per_frame_deltas(&net);
   const std::size_t layers = net.layers.size();
   ModelSpec spec;
   spec.producer = "lmm import-holden " + o.in;
