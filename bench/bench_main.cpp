@@ -1,6 +1,7 @@
 // lmm's benchmark suite (Google Benchmark). Every case runs on the same model and data in one
 // process: the raw pose database lookup, lmm's decompression on every kernel path this CPU
-// runs (single pose and batches), the peers on the same network, and the machine's limits.
+// runs (single pose and batches), the model's stepper and projector when it has them, the peers
+// on the same network, and the machine's limits.
 //
 //   lmm_bench --model model.lmm --raw raw.lmm [--holden holden.lmm] [benchmark flags]
 #include <benchmark/benchmark.h>
@@ -38,6 +39,8 @@ constexpr std::size_t kQuickScalarMaxBatch = 64;
 constexpr std::size_t kInputRows = 4096;
 // Rows the reference evaluates to count the multiply-adds a zero-skipping kernel does.
 constexpr std::size_t kSparsityRows = 512;
+// The batch the stepper and projector cases run besides single rows.
+constexpr std::size_t kMatchingBatch = 256;
 // The Eigen peer's largest batch.
 constexpr std::size_t kEigenMaxBatch = 1024;
 constexpr unsigned kSeed = 42;
@@ -65,16 +68,17 @@ PlainNetwork plain_network(const Model& m, NetworkRole role) {
   return p;
 }
 
-// Multiply-adds per pose actually done by a kernel that skips the zero inputs of layers after
-// a ReLU, measured with the reference evaluator on the given inputs (rows x the network's inputs).
-double sparse_macs(const Model& m, const std::vector<float>& inputs, std::size_t rows, double* nonzero_fraction) {
-  const NetworkInfo& info = *m.network(NetworkRole::Decompressor);
+// Multiply-adds per row actually done by a kernel that skips the zero inputs of layers after a
+// ReLU, measured with the reference evaluator on the given inputs (rows x the network's inputs).
+double sparse_macs(const Model& m, NetworkRole role, const std::vector<float>& inputs, std::size_t rows,
+                   double* nonzero_fraction) {
+  const NetworkInfo& info = *m.network(role);
   const std::size_t width = info.inputs();
   double macs = 0.0, nz_sum = 0.0, nz_count = 0.0;
   std::vector<std::vector<double>> act;
   for (std::size_t r = 0; r < rows; ++r) {
-    const Status s = detail::reference_float_activations(m, NetworkRole::Decompressor,
-                                                         Span<const float>(inputs.data() + r * width, width), &act);
+    const Status s =
+        detail::reference_float_activations(m, role, Span<const float>(inputs.data() + r * width, width), &act);
     if (!s) die(s.message());
     for (std::size_t l = 0; l < info.layers.size(); ++l) {
       const LayerInfo& layer = info.layers[l];
@@ -92,7 +96,9 @@ double sparse_macs(const Model& m, const std::vector<float>& inputs, std::size_t
   return macs / double(rows);
 }
 
-double dense_macs(const Model& m) { return double(m.network(NetworkRole::Decompressor)->multiply_adds()); }
+double dense_macs(const Model& m, NetworkRole role = NetworkRole::Decompressor) {
+  return double(m.network(role)->multiply_adds());
+}
 
 void fail(benchmark::State& state, const Status& s) { state.SkipWithError(s.message().c_str()); }
 
@@ -103,7 +109,8 @@ struct Suite {
   std::unique_ptr<Model> holden;
   const Model* model = nullptr;  // the float32 model on the scalar path
   std::vector<std::uint32_t> random_frames, sequential_frames;
-  std::vector<float> x_rows, z_rows, holden_inputs;  // database rows of random frames, for the peers
+  std::vector<float> x_rows, z_rows;  // x and z of the database's random frames: the stepper's and projector's inputs
+  std::vector<float> holden_inputs;
   std::size_t rows = 0;
   PlainNetwork net, holden_net;
   std::unique_ptr<HoldenLoop> holden_loop, holden_loop_ref;
@@ -209,6 +216,28 @@ void lmm_given(benchmark::State& state, const Model* m, const std::vector<float>
   }
   state.SetItemsProcessed(state.iterations());
   state.counters["batch"] = 1;
+  state.counters["macs_per_pose"] = macs;
+}
+
+// The Stepper (x, z -> x_next, z_next) or the Projector (x -> x, z) on `n` database rows per
+// call, cycling through the random frames' rows.
+void lmm_matching(benchmark::State& state, const Model* m, NetworkRole role, std::size_t n, double macs) {
+  Workspace ws(*m, n);
+  const std::size_t xs = m->feature_size(), zs = m->latent_size();
+  std::vector<float> x_out(n * xs), z_out(n * zs);
+  std::size_t k = 0;
+  for (auto _ : state) {
+    const std::size_t start = (k++ * n) % (g->rows - n + 1);
+    const Span<const float> x(g->x_rows.data() + start * xs, n * xs), z(g->z_rows.data() + start * zs, n * zs);
+    const Status s = role == NetworkRole::Stepper ? step_batch(*m, n, x, z, ws, x_out, z_out)
+                                                  : project_batch(*m, n, x, ws, x_out, z_out);
+    if (!s) return fail(state, s);
+    benchmark::DoNotOptimize(x_out.data());
+    benchmark::DoNotOptimize(z_out.data());
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(n));
+  state.counters["batch"] = double(n);
   state.counters["macs_per_pose"] = macs;
 }
 
@@ -380,10 +409,56 @@ void register_int8(bool quick, double macs_dense) {
   }
 }
 
+// The scalar path and the best of `paths` (one path when they are the same).
+std::vector<KernelPath> scalar_and_best(const std::vector<KernelPath>& paths) {
+  if (paths.size() == 1) return paths;
+  return {paths.front(), paths.back()};
+}
+
+// "<kind>/<path>/<role>/single" and ".../batch/<kMatchingBatch>" on the model loaded as `key`.
+void register_matching_cases(const std::string& kind, const std::string& key, KernelPath path, NetworkRole role,
+                             double single_macs, double batch_macs) {
+  std::string prefix = kind;
+  prefix.append("/").append(kernel_path_name(path)).append("/").append(network_role_name(role)).append("/");
+  const Model* m = g->models.at(key).get();
+  benchmark::RegisterBenchmark(std::string(prefix).append("single").c_str(), lmm_matching, m, role, std::size_t(1),
+                               single_macs);
+  if (g->rows >= kMatchingBatch)
+    benchmark::RegisterBenchmark(std::string(prefix).append("batch/").append(std::to_string(kMatchingBatch)).c_str(),
+                                 lmm_matching, m, role, kMatchingBatch, batch_macs);
+}
+
+// The stepper and the projector of --model (float32) and of --int8, each where that model has
+// the network (of its kind: float32 layers only in --model, int8 layers in --int8), on the
+// scalar and the best path, single rows and batches of kMatchingBatch.
+void register_matching(const std::vector<KernelPath>& float_paths) {
+  Suite& s = *g;
+  for (NetworkRole role : {NetworkRole::Stepper, NetworkRole::Projector}) {
+    const NetworkInfo* net = s.model->network(role);
+    if (net && !net->has_int8_layers()) {
+      const std::vector<float>& inputs = role == NetworkRole::Stepper ? s.peer_inputs : s.x_rows;
+      double nz = 1.0;
+      const double sparse = sparse_macs(*s.model, role, inputs, std::min(s.rows, kSparsityRows), &nz);
+      const double dense = dense_macs(*s.model, role);
+      std::printf("%s: %.0f multiply-adds dense, %.0f when skipping zero inputs (%.1f%% non-zero)\n",
+                  network_role_name(role), dense, sparse, 100.0 * nz);
+      for (KernelPath p : scalar_and_best(float_paths))
+        register_matching_cases("lmm", kernel_path_name(p), p, role, sparse, dense);
+    }
+    if (s.options.int8.empty()) continue;
+    const Model& int8 = *s.models.at(std::string("int8/").append(kernel_path_name(KernelPath::Scalar)));
+    const NetworkInfo* net8 = int8.network(role);
+    if (!net8 || !net8->has_int8_layers()) continue;
+    const double dense = dense_macs(int8, role);
+    for (KernelPath p : scalar_and_best(available_kernel_paths()))
+      register_matching_cases("lmm_int8", std::string("int8/").append(kernel_path_name(p)), p, role, dense, dense);
+  }
+}
+
 void register_holden(const std::vector<KernelPath>& paths) {
   Suite& s = *g;
   double hnz = 1.0;
-  const double h_sparse = sparse_macs(*s.holden, s.holden_inputs, kSparsityRows, &hnz);
+  const double h_sparse = sparse_macs(*s.holden, NetworkRole::Decompressor, s.holden_inputs, kSparsityRows, &hnz);
   const double h_dense = dense_macs(*s.holden);
   std::printf("reference network: %.0f multiply-adds dense, %.0f skipping zeros (%.1f%% non-zero)\n", h_dense, h_sparse,
               100 * hnz);
@@ -409,7 +484,8 @@ std::string register_all() {
   for (KernelPath p : available_kernel_paths())
     if (detail::kernel_path_has_own_float_kernels(p)) paths.push_back(p);
   double nz = 1.0;
-  const double macs_sparse = sparse_macs(*s.model, s.peer_inputs, std::min(s.rows, kSparsityRows), &nz);
+  const double macs_sparse =
+      sparse_macs(*s.model, NetworkRole::Decompressor, s.peer_inputs, std::min(s.rows, kSparsityRows), &nz);
   const double macs_dense = dense_macs(*s.model);
   std::printf(
       "decompressor: %.0f multiply-adds dense, %.0f when skipping zero inputs (%.1f%% of hidden inputs non-zero)\n",
@@ -421,6 +497,7 @@ std::string register_all() {
   register_lmm(paths, s.options.quick, macs_sparse, macs_dense);
   register_peers(macs_sparse, macs_dense);
   if (!s.options.int8.empty()) register_int8(s.options.quick, macs_dense);
+  register_matching(paths);
   if (s.holden) register_holden(paths);
 #if defined(__x86_64__)
   return register_limits(macs_dense);
@@ -488,9 +565,13 @@ void prepare(Suite& suite) {
   suite.rows = std::min<std::size_t>(frames, kInputRows);
   const std::size_t xs = m.feature_size(), zs = m.latent_size();
   suite.peer_inputs.resize(suite.rows * (xs + zs));
+  suite.x_rows.resize(suite.rows * xs);
+  suite.z_rows.resize(suite.rows * zs);
   for (std::size_t r = 0; r < suite.rows; ++r) {
-    database_features(m, suite.random_frames[r], Span<float>(suite.peer_inputs.data() + r * (xs + zs), xs));
-    database_latent(m, suite.random_frames[r], Span<float>(suite.peer_inputs.data() + r * (xs + zs) + xs, zs));
+    database_features(m, suite.random_frames[r], Span<float>(suite.x_rows.data() + r * xs, xs));
+    database_latent(m, suite.random_frames[r], Span<float>(suite.z_rows.data() + r * zs, zs));
+    std::copy_n(suite.x_rows.data() + r * xs, xs, suite.peer_inputs.data() + r * (xs + zs));
+    std::copy_n(suite.z_rows.data() + r * zs, zs, suite.peer_inputs.data() + r * (xs + zs) + xs);
   }
   suite.net = plain_network(m, NetworkRole::Decompressor);
   suite.holden_loop = std::make_unique<HoldenLoop>(suite.net);

@@ -162,7 +162,9 @@ def report(bench: dict, mem: dict, args, out: Path) -> str:
                  "within one run" if not args.quick else "- quick run: single repetitions, short")
     lines.append("")
     lines.append("## Latency (one core)\n")
-    lines.append("ratio to raw lookup = this case / raw_lookup/random (what decompressing costs over reading y); "
+    lines.append("lmm/<path>/stepper/... and .../projector/... time those networks (per row; no ratios: the raw "
+                 "lookup and the peer decompress); "
+                 "ratio to raw lookup = this case / raw_lookup/random (what decompressing costs over reading y); "
                  "speed-up over the scalar peer = peer/holden_loop/single / this case; % of FMA limit = "
                  "(multiply-adds actually done / measured FMA or int8 dot-product peak of the path's instructions) "
                  "/ time; % of weight-stream limit = (weight bytes read / measured read bandwidth for a buffer of "
@@ -175,8 +177,10 @@ def report(bench: dict, mem: dict, args, out: Path) -> str:
             continue
         ns = v["ns_per_pose"]
         arith, stream = limit_ns(name, v)
-        speed_up = fmt(peer_ns / ns, 2) if peer_ns and name.startswith(("lmm", "peer")) else "-"
-        to_raw = fmt(ns / raw_ns, 2) if raw_ns else "-"
+        # The raw lookup and the peer stand for the decompressor: no ratio for the other networks.
+        other_net = "/stepper/" in name or "/projector/" in name
+        speed_up = fmt(peer_ns / ns, 2) if peer_ns and name.startswith(("lmm", "peer")) and not other_net else "-"
+        to_raw = fmt(ns / raw_ns, 2) if raw_ns and not other_net else "-"
         lines.append(f"| {name} | {fmt(ns)} | {fmt(1e9 / ns)} | {to_raw} | {speed_up} | "
                      f"{fmt(100 * arith / ns, 0) + '%' if arith else '-'} | "
                      f"{fmt(100 * stream / ns, 0) + '%' if stream else '-'} |")
