@@ -7,7 +7,7 @@
 #include <cstring>
 #include <string>
 
-#include "kernels/int8_rules.h"
+#include "util/aligned.h"
 
 namespace lmm {
 

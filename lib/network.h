@@ -8,6 +8,7 @@
 #include <cstdint>
 
 #include "format/model_access.h"
+#include "kernels/packed.h"
 #include "lmm/model.h"
 #include "lmm/span.h"
 #include "lmm/status.h"
