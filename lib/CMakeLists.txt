@@ -12,7 +12,9 @@ add_library(lmm STATIC
   format/reference.cpp
   format/inspect.cpp
   kernels/dispatch.cpp
+  network.cpp
   decompress.cpp
+  matching.cpp
   pose/pose.cpp)
 add_library(lmm::lmm ALIAS lmm)
 add_dependencies(lmm lmm_schema_cpp)
