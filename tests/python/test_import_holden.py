@@ -7,6 +7,7 @@ import pytest
 from lmm_train import data, lmmfile
 
 HOLDEN = data.REPO.parent / "shared" / "anchors" / "holden-lmm"
+REFERENCE_FPS = 60.0  # the reference database (LaFAN1 at 60 Hz): its stepper steps 1/60 s
 
 
 def read_bin(path):
@@ -95,6 +96,8 @@ def test_imported_network_evaluates_as_the_reference(tmp_path, run_lmm, name):
     assert f"eval: {len(rows)} rows" in r.stderr
     got = np.fromfile(out, "<f4").reshape(len(rows), -1)
     want = reference_evaluate(means, layers, rows)
+    if name == "stepper":  # the reference's controller adds dt * output (per-second velocities); lmm
+        want = want / REFERENCE_FPS  # stores the per-frame delta
     assert got.shape == want.shape == (len(rows), len(out_mean))
     # float32 runtime against float64: 1e-4 absolute, or relative where |value| > 1.
     err = np.abs(got - want) / np.maximum(1.0, np.abs(want))

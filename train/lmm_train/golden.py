@@ -82,10 +82,10 @@ def write_int8_case(out: Path, name: str, sizes: list, seed: int, rows: int = 32
                               "computed_by": "numpy int8 emulation"})
 
 
-INT8_CASES = {"int8_decompressor_59_512_338": [59, 512, 338], "int8_odd_30_37_19_68": [30, 37, 19, 68]}
-# int8 networks of the other roles: not named int8_*, which the C++ tests decompress as decompressors.
-INT8_ROLE_CASES = {"stepper_int8_32_40_24_32": ("stepper", [32, 40, 24, 32]),
-                   "projector_int8_27_36_20_28_34": ("projector", [27, 36, 20, 28, 34])}
+INT8_CASES = {"int8_decompressor_59_512_338": ("decompressor", [59, 512, 338]),
+              "int8_odd_30_37_19_68": ("decompressor", [30, 37, 19, 68]),
+              "int8_stepper_32_40_24_32": ("stepper", [32, 40, 24, 32]),
+              "int8_projector_27_36_20_28_34": ("projector", [27, 36, 20, 28, 34])}
 
 
 def write_all(out) -> list:
@@ -95,11 +95,8 @@ def write_all(out) -> list:
     for i, (name, (role, sizes, act)) in enumerate(FLOAT_CASES.items()):
         write_float_case(out, name, role, sizes, act, seed=100 + i)
         names.append(name)
-    for i, (name, sizes) in enumerate(INT8_CASES.items()):
-        write_int8_case(out, name, sizes, seed=200 + i)
-        names.append(name)
-    for i, (name, (role, sizes)) in enumerate(INT8_ROLE_CASES.items()):
-        write_int8_case(out, name, sizes, seed=300 + i, role=role)
+    for i, (name, (role, sizes)) in enumerate(INT8_CASES.items()):
+        write_int8_case(out, name, sizes, seed=200 + i, role=role)
         names.append(name)
     from . import golden_torch  # trained-model golden vectors (PyTorch outputs)
     names += golden_torch.write_all(out)
