@@ -81,12 +81,13 @@ def stepper_table(m: dict) -> list:
 
 def projector_table(m: dict) -> list:
     lines = [row("weights", "query noise (x std)", "queries", "hit rate (< 1 cm)", "misses' mean (cm)",
-                 "mean (cm)", "p99 (cm)", "projection's distance", "nearest's distance"),
-             "|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
+                 "mean (cm)", "p99 (cm)", "mean against the raw pose (cm)", "projection's distance",
+                 "nearest's distance"),
+             "|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for kind, v in m["models"].items():
         for p in v["full"]["projector"]:
             lines.append(row(kind, p["noise_std"], p["queries"], f"{100 * p['hit_rate']:.1f}%",
-                             fmt(p["miss_mean_cm"]), fmt(p["mean_cm"]), fmt(p["p99_cm"]),
+                             fmt(p["miss_mean_cm"]), fmt(p["mean_cm"]), fmt(p["p99_cm"]), fmt(p["raw_mean_cm"]),
                              fmt(p["projected_distance"], 3), fmt(p["nearest_distance"], 3)))
     return lines
 
@@ -166,7 +167,8 @@ def markdown(m: dict, bench: dict | None) -> str:
              "## Stepper: roll N frames from every k-th database frame, decompress, compare\n",
              *stepper_table(m), "",
              "## Projector: noisy database queries against the exact nearest frame\n",
-             "A hit: the projection decodes within 1 cm mean joint error of the nearest frame's raw pose.\n",
+             "A hit: the projection decodes within 1 cm mean joint error of the nearest frame's decoded pose "
+             "(its stored x, z); distances in the matcher's units.\n",
              *projector_table(m), "",
              "## Time per call (the benchmark run's medians)\n", *timing_table(m, bench), "",
              "## Memory\n", *memory, ""]

@@ -7,9 +7,10 @@ runtime computes them (arith.evaluate: float32, or the int8 emulation):
 
   projector: for database frames with Gaussian noise of 0, 0.5 and 1 times x's per-dimension
   std, the exact nearest database frame in the matcher's space; a query is a hit when the
-  decompressed projection (x*, z*) is within 1 cm mean joint error of that frame's raw pose;
-  the mean error of the misses; and the projection's feature distance to the query against the
-  nearest frame's (matcher units)."""
+  decompressed projection (x*, z*) is within 1 cm mean joint error of that frame's decompressed
+  pose (its stored x, z: the projector's own error, not the decompressor's); the mean error of
+  the misses; the error against the frame's raw pose too; and the projection's feature distance
+  to the query against the nearest frame's (matcher units)."""
 from __future__ import annotations
 
 import numpy as np
@@ -70,7 +71,7 @@ def projector_accuracy(model: lmmfile.ModelFile, y: np.ndarray, every: int, leve
                        seed: int = 0) -> list:
     from .projector import NearestSearch, matcher_space
     nets = _networks(model)
-    X = model.database.x.dequantised()
+    X, Z = model.database.x.dequantised(), model.database.z.dequantised()
     F = X.shape[1]
     m_mean, m_scale = matcher_space(X)
     search = NearestSearch((X - m_mean) / m_scale)
@@ -83,14 +84,16 @@ def projector_accuracy(model: lmmfile.ModelFile, y: np.ndarray, every: int, leve
         nearest = search((q - m_mean) / m_scale)
         p = arith.evaluate(nets["projector"], q)
         y_pred = arith.evaluate(nets["decompressor"], p)
-        pos, _ = pose_errors(y_pred, y[nearest], model.skeleton.parents)
-        err = pos.mean(axis=1)
+        y_near = arith.evaluate(nets["decompressor"], np.concatenate([X[nearest], Z[nearest]], axis=1))
+        err = pose_errors(y_pred, y_near, model.skeleton.parents)[0].mean(axis=1)
+        raw_err = pose_errors(y_pred, y[nearest], model.skeleton.parents)[0].mean(axis=1)
         miss = err >= HIT_CM
         d_proj = np.linalg.norm((p[:, :F] - q) / m_scale, axis=1)
         d_near = np.linalg.norm((X[nearest] - q) / m_scale, axis=1)
         out.append({"noise_std": float(level), "queries": int(len(frames)), "hit_rate": float(1.0 - miss.mean()),
                     "miss_mean_cm": float(err[miss].mean()) if miss.any() else 0.0, "mean_cm": float(err.mean()),
-                    "p99_cm": float(np.percentile(err, 99)), "projected_distance": float(d_proj.mean()),
+                    "p99_cm": float(np.percentile(err, 99)), "raw_mean_cm": float(raw_err.mean()),
+                    "projected_distance": float(d_proj.mean()),
                     "nearest_distance": float(d_near.mean()), "distance_excess": float((d_proj - d_near).mean())})
     return out
 
@@ -115,7 +118,8 @@ JSON_HELP = """JSON keys: frames, every, weights_dtype {decompressor, stepper, p
 N in 10, 20, 60: frames_ahead (N), starts (rollouts), mean_cm, p99_cm, max_cm (joint position error over
 every joint of the N rolled frames; null without starts); projector: a list, one per noise level:
 noise_std (0, 0.5, 1: times x's per-dimension std), queries, hit_rate (share within 1 cm mean joint error
-of the exact nearest frame's raw pose), miss_mean_cm (the misses' mean error, 0 without misses), mean_cm,
-p99_cm (every query's mean joint error), projected_distance and nearest_distance (mean distance of the
+of the exact nearest frame's decompressed pose), miss_mean_cm (the misses' mean error, 0 without misses),
+mean_cm, p99_cm (every query's mean joint error), raw_mean_cm (the same against the nearest frame's raw
+pose), projected_distance and nearest_distance (mean distance of the
 projection's and the nearest frame's features to the query, matcher units), distance_excess (their
 difference's mean); seconds."""
