@@ -102,8 +102,10 @@ def timing_table(m: dict, bench: dict | None) -> list:
         if b.get("aggregate_name", "median") == "median":
             unit = {"ns": 1.0, "us": 1e3, "ms": 1e6}[b["time_unit"]]
             medians[b.get("run_name", b["name"])] = b["real_time"] * unit
-    path = bench["context"].get("kernel_paths", "scalar").split()[-1]
-    int8_path = path
+    paths = bench["context"].get("kernel_paths", "scalar").split()  # worst first
+    # The best path with cases of its own: float32 and int8 differ (AVX-512 VNNI has no float kernels).
+    path = next((p for p in reversed(paths) if f"lmm/{p}/single" in medians), paths[0])
+    int8_path = next((p for p in reversed(paths) if f"lmm_int8/{p}/single" in medians), paths[0])
     lines = [row("network", "multiply-adds", f"float32 single (ns, {path})", "float32 batch 256 (ns per call)",
                  f"int8 single (ns, {int8_path})", "int8 batch 256 (ns per call)"), "|---|---:|---:|---:|---:|---:|"]
     for role in ROLES:
