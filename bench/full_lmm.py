@@ -106,8 +106,8 @@ def timing_table(m: dict, bench: dict | None) -> list:
     # The best path with cases of its own: float32 and int8 differ (AVX-512 VNNI has no float kernels).
     path = next((p for p in reversed(paths) if f"lmm/{p}/single" in medians), paths[0])
     int8_path = next((p for p in reversed(paths) if f"lmm_int8/{p}/single" in medians), paths[0])
-    lines = [row("network", "multiply-adds", f"float32 single (ns, {path})", "float32 batch 256 (ns per call)",
-                 f"int8 single (ns, {int8_path})", "int8 batch 256 (ns per call)"), "|---|---:|---:|---:|---:|---:|"]
+    lines = [row("network", "multiply-adds", f"float32 single (ns, {path})", "float32 batch 256 (ns per row)",
+                 f"int8 single (ns, {int8_path})", "int8 batch 256 (ns per row)"), "|---|---:|---:|---:|---:|---:|"]
     for role in ROLES:
         suffix = "" if role == "decompressor" else f"/{role}"
         single = medians.get(f"lmm/{path}{suffix}/single")
