@@ -7,8 +7,10 @@ when there is any. `--fix` applies clang-format and the whitespace rules instead
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import os
+import shlex
 import subprocess
 import sys
 import tomllib
@@ -76,23 +78,52 @@ def flake8() -> list[str]:
     return run.stdout.splitlines()
 
 
+TIDY_ARGS = ["--quiet", "--extra-arg=-Wno-unknown-warning-option"]  # the database holds GCC-only flags
+
+
+def preprocessed(entry: dict) -> bytes:
+    """The translation unit as the compiler sees it (every header included): what clang-tidy's
+    findings depend on, besides the flags and the configuration."""
+    args = [a for a in shlex.split(entry["command"]) if a != "-c"]
+    if "-o" in args:
+        i = args.index("-o")
+        del args[i:i + 2]
+    run = subprocess.run(args + ["-E", "-P", "-o", "-"], cwd=entry["directory"], capture_output=True)
+    return run.stdout if run.returncode == 0 else b""
+
+
 def clang_tidy(build: Path) -> list[str]:
+    """clang-tidy on every repository source of the build. Findings are cached in build/lint-cache by a
+    hash of the preprocessed source, the command, .clang-tidy and the clang-tidy version, so only
+    what changed is analysed again (a full run takes about a minute)."""
     database = build / "compile_commands.json"
     if not database.is_file():
         raise SystemExit(f"lint: {database} is missing: build first (./run build)")
-    entries = json.loads(database.read_text())
-    sources = sorted({e["file"] for e in entries
-                      if e["file"].startswith(str(ROOT) + "/") and "/generated/" not in e["file"]})
+    entries = {e["file"]: e for e in json.loads(database.read_text())
+               if e["file"].startswith(str(ROOT) + "/") and "/generated/" not in e["file"]}
+    cache = build / "lint-cache"
+    cache.mkdir(exist_ok=True)
+    version = subprocess.run(["clang-tidy", "--version"], capture_output=True, text=True).stdout
+    config = (ROOT / ".clang-tidy").read_bytes()
 
     def one(source: str) -> list[str]:
-        # The compile database holds GCC flags that clang does not know (-Wno-maybe-uninitialized).
-        run = subprocess.run(["clang-tidy", "-p", str(build), "--quiet", "--extra-arg=-Wno-unknown-warning-option",
-                              source], cwd=ROOT, capture_output=True, text=True)
-        return [line.replace(str(ROOT) + "/", "") for line in run.stdout.splitlines()
-                if ": error:" in line or ": warning:" in line]
+        entry = entries[source]
+        unit = preprocessed(entry)
+        parts = [unit, entry["command"].encode(), config, version.encode(), " ".join(TIDY_ARGS).encode()]
+        key = hashlib.sha256(b"\0".join(parts)).hexdigest()
+        hit = cache / f"{key}.txt"
+        if unit and hit.is_file():
+            return hit.read_text().splitlines()
+        run = subprocess.run(["clang-tidy", "-p", str(build), *TIDY_ARGS, source], cwd=ROOT,
+                             capture_output=True, text=True)
+        found = [line.replace(str(ROOT) + "/", "") for line in run.stdout.splitlines()
+                 if ": error:" in line or ": warning:" in line]
+        if unit:
+            write(hit, "".join(f"{line}\n" for line in found))
+        return found
 
     with ThreadPoolExecutor(max_workers=os.cpu_count() or 2) as pool:
-        found = [line for lines in pool.map(one, sources) for line in lines]
+        found = [line for lines in pool.map(one, sorted(entries)) for line in lines]
     return sorted(set(found))  # a header's finding repeats in every file that includes it
 
 
@@ -101,7 +132,8 @@ def main() -> int:
     parser.add_argument("--build", type=Path, default=ROOT / "build",
                         help="build directory whose compile_commands.json clang-tidy reads (default: build/)")
     parser.add_argument("--fix", action="store_true", help="apply clang-format and the whitespace rules")
-    parser.add_argument("--no-tidy", action="store_true", help="skip clang-tidy (the slow part, about a minute)")
+    parser.add_argument("--no-tidy", action="store_true",
+                        help="skip clang-tidy (a minute from scratch, seconds when little changed)")
     args = parser.parse_args()
     files = tracked()
     sections = [("whitespace", lambda: whitespace(files, args.fix)),
