@@ -113,15 +113,20 @@ def foot_sliding(y_pred: np.ndarray, y_true: np.ndarray, parents, toes: list, fp
     return float(v[m].mean()) if m.any() else 0.0
 
 
-def summary(model: lmmfile.ModelFile, raw: lmmfile.ModelFile, y_pred: np.ndarray | None = None,
-            worst: int = 0, sliding: bool = False) -> dict:
+def raw_poses(model: lmmfile.ModelFile, raw: lmmfile.ModelFile) -> np.ndarray:
+    """The raw file's pose vectors y, once it is known to hold the model's skeleton and frames."""
     if raw.database is None or raw.database.y is None:
         raise UserError("the raw file has no pose vectors y (is it a raw.lmm?)")
     if model.skeleton.names != raw.skeleton.names:
         raise UserError("the model and the raw database have different skeletons")
     if model.database.frames != raw.database.frames:
         raise UserError(f"the model has {model.database.frames} frames, the raw database {raw.database.frames}")
-    y_true = raw.database.y.dequantised()
+    return raw.database.y.dequantised()
+
+
+def summary(model: lmmfile.ModelFile, raw: lmmfile.ModelFile, y_pred: np.ndarray | None = None,
+            worst: int = 0, sliding: bool = False) -> dict:
+    y_true = raw_poses(model, raw)
     if y_pred is None:
         y_pred = decompress_all(model)
     pos, rot = pose_errors(y_pred, y_true, model.skeleton.parents)

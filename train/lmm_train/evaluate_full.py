@@ -17,7 +17,7 @@ import numpy as np
 
 from . import arith, lmmfile
 from .errors import UserError
-from .evaluate import pose_errors, weights_dtype
+from .evaluate import pose_errors, raw_poses, weights_dtype
 
 HORIZONS = (10, 20, 60)
 NOISE_LEVELS = (0.0, 0.5, 1.0)
@@ -102,13 +102,7 @@ def summary(model: lmmfile.ModelFile, raw: lmmfile.ModelFile, every: int = 30) -
     if every <= 0:
         raise UserError(f"--every {every}: expected a positive number of frames")
     nets = _networks(model)
-    if raw.database is None or raw.database.y is None:
-        raise UserError("the raw file has no pose vectors y (is it a raw.lmm?)")
-    if model.skeleton.names != raw.skeleton.names:
-        raise UserError("the model and the raw database have different skeletons")
-    if model.database.frames != raw.database.frames:
-        raise UserError(f"the model has {model.database.frames} frames, the raw database {raw.database.frames}")
-    y = raw.database.y.dequantised()
+    y = raw_poses(model, raw)
     return {"frames": int(model.database.frames), "every": int(every),
             "weights_dtype": {r: weights_dtype(n) for r, n in nets.items()},
             "stepper": stepper_rollout(model, y, every), "projector": projector_accuracy(model, y, every)}

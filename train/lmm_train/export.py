@@ -26,6 +26,15 @@ def dense_layers(state: dict, prefix: str, count: int, hidden_activation: str) -
     return out
 
 
+def checkpoint_network(ck: dict, role: str, activation: str, inputs: tuple, outputs: tuple) -> lmmfile.Network:
+    """The .lmm Network of a stepper or projector checkpoint (its MLP's layers under no prefix);
+    inputs and outputs: (mean, std) lists of the parts they concatenate."""
+    layers = dense_layers(ck["net"], "", len(ck["config"]["hidden"]) + 1, activation)
+    return lmmfile.Network(role=role, layers=layers, input_mean=np.concatenate(inputs[0]),
+                           input_std=np.concatenate(inputs[1]), output_mean=np.concatenate(outputs[0]),
+                           output_std=np.concatenate(outputs[1]))
+
+
 def networks_from_checkpoint(ck: dict, latent: int) -> dict:
     norm = ck["norm"]
     cfg = ck["config"]

@@ -37,14 +37,23 @@ CHOICES = {"rotation_loss": ("xy", "full"), "fk_root": ("predicted", "data"), "o
 
 
 @dataclass
-class FitConfig:
+class LoopConfig:
+    """What every training loop takes (fit, fit-stepper, fit-projector)."""
     iterations: int = 40000
     batch: int = 32
-    window: int = 2
     lr: float = 1e-3
     weight_decay: float = 1e-3
     lr_decay: float = 0.99
     decay_every: int = 1000
+    seed: int = 1234
+    threads: int = 1  # measured: 54 it/s on 1 thread, 25 on 2 (small matrices)
+    checkpoint_every: int = 5000
+    log_every: int = 100
+
+
+@dataclass
+class FitConfig(LoopConfig):
+    window: int = 2
     latent: int = 32
     compressor_hidden: list = field(default_factory=lambda: [512, 512, 512])
     decompressor_hidden: list = field(default_factory=lambda: [512])
@@ -64,10 +73,11 @@ class FitConfig:
     # schedule: max 23.0 -> 12.0 cm, p99 3.54 -> 3.11, mean 0.809 -> 0.798; README).
     hard_fraction: float = 0.25
     hard_every: int = 2000
-    seed: int = 1234
-    threads: int = 1  # measured: 54 it/s on 1 thread, 25 on 2 (small matrices)
-    checkpoint_every: int = 5000
-    log_every: int = 100
+
+
+def l1(a, b):
+    """The mean absolute difference: every training loss here is one."""
+    return (a - b).abs().mean()
 
 
 def configure_threads(threads: int) -> None:
@@ -306,9 +316,6 @@ class Trainer:
         Yt = self.decode(Xg, fq.latent(Z) if fq else Z, fq.decompress if fq else None)
         dt = self.db.fps
         L = {}
-
-        def l1(a, b):
-            return torch.mean(torch.abs(a - b))
 
         def local(Y, name):
             return layouts.segment(Y, self.y_layout, name)

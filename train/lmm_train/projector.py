@@ -22,18 +22,8 @@ WEIGHTS = {"xval": 1.0, "zval": 5.0, "dist": 0.3}
 
 
 @dataclass
-class ProjectorConfig:
-    iterations: int = 40000
-    batch: int = 32
-    lr: float = 1e-3
-    weight_decay: float = 1e-3
-    lr_decay: float = 0.99
-    decay_every: int = 1000
+class ProjectorConfig(fit.LoopConfig):
     hidden: list = field(default_factory=lambda: [512, 512, 512, 512])
-    seed: int = 1234
-    threads: int = 1
-    checkpoint_every: int = 5000
-    log_every: int = 100
 
 
 def noisy_queries(x: np.ndarray, scale: np.ndarray, rng: np.random.Generator) -> np.ndarray:
@@ -130,14 +120,11 @@ class ProjectorTrainer(_Job):
         Xg, Zg = self.X[idx], self.Z[idx]
         Xt, Zt = self.project(q)
 
-        def l1(a, b):
-            return torch.mean(torch.abs(a - b))
-
         def dist(a):
             return torch.sqrt(torch.sum(torch.square((a - q) / n["m_scale"]), dim=-1) + 1e-12)
-        L = {"xval": l1((Xg - n["x_mean"]) / n["x_std"], (Xt - n["x_mean"]) / n["x_std"]),
-             "zval": l1((Zg - n["z_mean"]) / n["z_std"], (Zt - n["z_mean"]) / n["z_std"]),
-             "dist": l1(dist(Xg), dist(Xt))}
+        L = {"xval": fit.l1((Xg - n["x_mean"]) / n["x_std"], (Xt - n["x_mean"]) / n["x_std"]),
+             "zval": fit.l1((Zg - n["z_mean"]) / n["z_std"], (Zt - n["z_mean"]) / n["z_std"]),
+             "dist": fit.l1(dist(Xg), dist(Xt))}
         L["total"] = sum(WEIGHTS[k] * v for k, v in L.items())
         return L
 
@@ -148,12 +135,11 @@ class ProjectorTrainer(_Job):
 
 def network(ck: dict):
     """The .lmm Network of a projector checkpoint: input a query x^, output (x*, z*)."""
-    from . import export, lmmfile, nets
+    from . import export, nets
     n = ck["norm"]
-    layers = export.dense_layers(ck["net"], "", len(ck["config"]["hidden"]) + 1, nets.PROJECTOR_ACTIVATION)
-    return lmmfile.Network(role="projector", layers=layers, input_mean=n["x_mean"], input_std=n["x_std"],
-                           output_mean=np.concatenate([n["x_mean"], n["z_mean"]]),
-                           output_std=np.concatenate([n["x_std"], n["z_std"]]))
+    return export.checkpoint_network(ck, "projector", nets.PROJECTOR_ACTIVATION,
+                                     inputs=([n["x_mean"]], [n["x_std"]]),
+                                     outputs=([n["x_mean"], n["z_mean"]], [n["x_std"], n["z_std"]]))
 
 
 def time_search(db: Database, batch: int = 32, batches: int = 50, seed: int = 0) -> dict:

@@ -19,19 +19,9 @@ WEIGHTS = {"xval": 2.0, "zval": 7.5, "xvel": 0.2, "zvel": 0.5}
 
 
 @dataclass
-class StepperConfig:
-    iterations: int = 40000
-    batch: int = 32
+class StepperConfig(fit.LoopConfig):
     window: int = 20
-    lr: float = 1e-3
-    weight_decay: float = 1e-3
-    lr_decay: float = 0.99
-    decay_every: int = 1000
     hidden: list = field(default_factory=lambda: [512, 512])
-    seed: int = 1234
-    threads: int = 1
-    checkpoint_every: int = 5000
-    log_every: int = 100
 
 
 def latent_fingerprint(z: np.ndarray) -> list:
@@ -170,12 +160,10 @@ class StepperTrainer(_Job):
         Xg = (Xg - n["x_mean"]) / n["x_std"]
         Zg = (Zg - n["z_mean"]) / n["z_std"]
 
-        def l1(a, b):
-            return torch.mean(torch.abs(a - b))
-
         def vel(v):
             return v[:, 1:] - v[:, :-1]
-        L = {"xval": l1(Xg, Xt), "zval": l1(Zg, Zt), "xvel": l1(vel(Xg), vel(Xt)), "zvel": l1(vel(Zg), vel(Zt))}
+        L = {"xval": fit.l1(Xg, Xt), "zval": fit.l1(Zg, Zt), "xvel": fit.l1(vel(Xg), vel(Xt)),
+             "zvel": fit.l1(vel(Zg), vel(Zt))}
         L["total"] = sum(WEIGHTS[k] * v for k, v in L.items())
         return L
 
@@ -186,10 +174,8 @@ class StepperTrainer(_Job):
 
 def network(ck: dict):
     """The .lmm Network of a stepper checkpoint: input (x, z), output the per-frame (dx, dz)."""
-    from . import export, lmmfile, nets
+    from . import export, nets
     n = ck["norm"]
-    layers = export.dense_layers(ck["net"], "", len(ck["config"]["hidden"]) + 1, nets.STEPPER_ACTIVATION)
-    return lmmfile.Network(role="stepper", layers=layers,
-                           input_mean=np.concatenate([n["x_mean"], n["z_mean"]]),
-                           input_std=np.concatenate([n["x_std"], n["z_std"]]),
-                           output_mean=n["d_mean"], output_std=n["d_std"])
+    return export.checkpoint_network(ck, "stepper", nets.STEPPER_ACTIVATION,
+                                     inputs=([n["x_mean"], n["z_mean"]], [n["x_std"], n["z_std"]]),
+                                     outputs=([n["d_mean"]], [n["d_std"]]))
