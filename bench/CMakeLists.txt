@@ -35,3 +35,7 @@ target_include_directories(lmm_bench PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
 add_executable(lmm_memory memory.cpp)
 target_link_libraries(lmm_memory PRIVATE lmm::lmm lmm_measure)
 lmm_warnings(lmm_memory)
+
+add_executable(lmm_characters characters.cpp)
+target_link_libraries(lmm_characters PRIVATE lmm::lmm)
+lmm_warnings(lmm_characters)

@@ -3,9 +3,6 @@
 // serving would, and reports its peak resident memory; an empty child gives the baseline.
 //
 //   lmm_memory --model model.lmm --raw raw.lmm [--json]
-#include <sys/wait.h>
-#include <unistd.h>
-
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -13,19 +10,11 @@
 #include <string>
 #include <vector>
 
+#include "child.h"
 #include "lmm/lmm.h"
 #include "measure.h"
 
 namespace {
-
-long status_kib(const char* field) {
-  std::ifstream f("/proc/self/status");
-  std::string line;
-  const std::size_t n = std::strlen(field);
-  while (std::getline(f, line))
-    if (line.compare(0, n, field) == 0) return std::strtol(line.c_str() + n + 1, nullptr, 10);
-  return -1;
-}
 
 int child(const std::string& mode, const std::string& path) {
   double checksum = 0.0;
@@ -49,29 +38,8 @@ int child(const std::string& mode, const std::string& path) {
       }
     }
   }
-  std::printf("%ld %ld %.3f\n", status_kib("VmHWM:"), status_kib("VmRSS:"), checksum);
+  std::printf("%ld %ld %.3f\n", lmm::bench::status_kib("VmHWM:"), lmm::bench::status_kib("VmRSS:"), checksum);
   return 0;
-}
-
-bool run_child(const char* self, const std::string& mode, const std::string& path, long* peak_kib) {
-  int fds[2];
-  if (pipe(fds) != 0) return false;
-  const pid_t pid = fork();
-  if (pid == 0) {
-    dup2(fds[1], STDOUT_FILENO);
-    close(fds[0]);
-    close(fds[1]);
-    execl(self, self, "--child", mode.c_str(), path.c_str(), static_cast<char*>(nullptr));
-    _exit(127);
-  }
-  close(fds[1]);
-  char buf[256] = {0};
-  const ssize_t n = read(fds[0], buf, sizeof buf - 1);
-  close(fds[0]);
-  int status = 0;
-  waitpid(pid, &status, 0);
-  if (n <= 0 || !WIFEXITED(status) || WEXITSTATUS(status) != 0) return false;
-  return std::sscanf(buf, "%ld", peak_kib) == 1;
 }
 
 }  // namespace
@@ -127,8 +95,9 @@ int main(int argc, char** argv) {
                 raw_bytes, model_bytes, db_bytes, bytes.ratio());
     return 0;
   }
-  if (!run_child(argv[0], "empty", "-", &empty) || !run_child(argv[0], "raw", raw_path, &raw_peak) ||
-      !run_child(argv[0], "model", model_path, &model_peak)) {
+  using lmm::bench::run_child;
+  if (!run_child(argv[0], {"empty", "-"}, &empty) || !run_child(argv[0], {"raw", raw_path}, &raw_peak) ||
+      !run_child(argv[0], {"model", model_path}, &model_peak)) {
     std::fprintf(stderr, "lmm_memory: a measuring child process failed\n");
     return 1;
   }

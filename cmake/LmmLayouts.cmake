@@ -12,16 +12,20 @@ function(lmm_layout_rules json key out_var)
     string(JSON name GET "${json}" ${key} ${i} name)
     string(JSON size ERROR_VARIABLE no_size GET "${json}" ${key} ${i} size)
     string(JSON per_joint ERROR_VARIABLE no_per_joint GET "${json}" ${key} ${i} per_joint)
+    string(JSON weight ERROR_VARIABLE no_weight GET "${json}" ${key} ${i} matcher_weight)
     if(no_size)
       set(size 0)
     endif()
     if(no_per_joint)
       set(per_joint 0)
     endif()
+    if(no_weight)
+      set(weight 0)
+    endif()
     if((size EQUAL 0) EQUAL (per_joint EQUAL 0))
       message(FATAL_ERROR "${LMM_LAYOUTS_JSON}: ${key} segment '${name}' needs exactly one of size and per_joint")
     endif()
-    string(APPEND rules "    {\"${name}\", ${size}, ${per_joint}},\n")
+    string(APPEND rules "    {\"${name}\", ${size}, ${per_joint}, float(${weight})},\n")
   endforeach()
   set(${out_var} "${rules}" PARENT_SCOPE)
 endfunction()
@@ -43,6 +47,7 @@ struct SegmentRule {
   const char* name;
   std::uint32_t size;
   std::uint32_t per_joint;
+  float matcher_weight;  // features: the weight in the matching search; 0 for pose segments
 };
 
 // The feature vector x, in order.

@@ -15,6 +15,10 @@ add_library(lmm STATIC
   network.cpp
   decompress.cpp
   matching.cpp
+  matching/matcher.cpp
+  matching/controller.cpp
+  matching/inertialize.cpp
+  matching/character.cpp
   pose/pose.cpp)
 add_library(lmm::lmm ALIAS lmm)
 add_dependencies(lmm lmm_schema_cpp)

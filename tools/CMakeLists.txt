@@ -12,7 +12,8 @@ target_include_directories(lmm_measure PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(lmm_measure PUBLIC lmm::lmm)
 lmm_warnings(lmm_measure)
 
-add_executable(lmm_tool lmm_main.cpp info.cpp compare.cpp eval.cpp decompress_bvh.cpp import_holden.cpp)
+add_executable(lmm_tool lmm_main.cpp info.cpp compare.cpp eval.cpp decompress_bvh.cpp bvh_write.cpp json_read.cpp play.cpp
+  import_holden.cpp)
 set_target_properties(lmm_tool PROPERTIES OUTPUT_NAME lmm)
 target_link_libraries(lmm_tool PRIVATE lmm::lmm lmm_writer lmm_measure)
 lmm_warnings(lmm_tool)

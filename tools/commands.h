@@ -17,6 +17,7 @@ int command_compare(const std::vector<std::string>& args);
 int command_decompress(const std::vector<std::string>& args);
 int command_import_holden(const std::vector<std::string>& args);
 int command_eval(const std::vector<std::string>& args);
+int command_play(const std::vector<std::string>& args);
 
 // True when args has "--help" or "-h".
 bool wants_help(const std::vector<std::string>& args);

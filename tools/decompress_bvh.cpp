@@ -1,6 +1,6 @@
 // lmm decompress MODEL --clip N --out FILE.bvh: a clip's reconstructed motion (or, with --raw,
 // the original poses) as BVH, with the simulation bone as the root moving by the integrated root
-// velocity, in centimetres. The project's one BVH writer: the trainer reads BVH, this writes it.
+// velocity, in centimetres (written by bvh_write.h, as lmm play's).
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -10,65 +10,13 @@
 #include <utility>
 #include <vector>
 
+#include "bvh_write.h"
 #include "commands.h"
 #include "lmm/lmm.h"
 #include "measure.h"
 
 namespace lmm::tools {
 namespace {
-
-constexpr double kCentimetres = 100.0;  // BVH viewers expect centimetres
-
-// Euler angles (degrees) for BVH channel order Z Y X: R = Rz(a) Ry(b) Rx(c).
-void euler_zyx(const Quat& q, double* a, double* b, double* c) {
-  const double w = q.w, x = q.x, y = q.y, z = q.z;
-  const double m00 = 1 - 2 * (y * y + z * z), m10 = 2 * (x * y + w * z), m20 = 2 * (x * z - w * y);
-  const double m21 = 2 * (y * z + w * x), m22 = 1 - 2 * (x * x + y * y);
-  *b = std::asin(std::max(-1.0, std::min(1.0, -m20))) * kDegreesPerRadian;
-  *a = std::atan2(m10, m00) * kDegreesPerRadian;
-  *c = std::atan2(m21, m22) * kDegreesPerRadian;
-}
-
-Quat from_rotation_vector(const Vec3& v) {
-  const double angle = std::sqrt(double(v.x) * v.x + double(v.y) * v.y + double(v.z) * v.z);
-  if (angle < 1e-9) return Quat{1, float(v.x / 2), float(v.y / 2), float(v.z / 2)};
-  const double s = std::sin(angle / 2) / angle;
-  return Quat{float(std::cos(angle / 2)), float(v.x * s), float(v.y * s), float(v.z * s)};
-}
-
-Quat normalised(const Quat& q) {
-  const float n = std::sqrt(q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z);
-  return Quat{q.w / n, q.x / n, q.y / n, q.z / n};
-}
-
-void write_joint(std::FILE* f, const Skeleton& s, std::size_t j, int depth) {
-  const std::string ind(static_cast<std::size_t>(depth), '\t');
-  std::fprintf(f, "%s%s %s\n%s{\n", ind.c_str(), depth == 0 ? "ROOT" : "JOINT", s.names[j].c_str(), ind.c_str());
-  std::fprintf(f, "%s\tOFFSET %.6f %.6f %.6f\n", ind.c_str(), s.offsets[3 * j] * kCentimetres,
-               s.offsets[3 * j + 1] * kCentimetres, s.offsets[3 * j + 2] * kCentimetres);
-  if (j <= 1) {
-    std::fprintf(f, "%s\tCHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation\n", ind.c_str());
-  } else {
-    std::fprintf(f, "%s\tCHANNELS 3 Zrotation Yrotation Xrotation\n", ind.c_str());
-  }
-  bool leaf = true;
-  for (std::size_t c = j + 1; c < s.joint_count(); ++c) {
-    if (s.parents[c] == static_cast<int>(j)) {
-      leaf = false;
-      write_joint(f, s, c, depth + 1);
-    }
-  }
-  if (leaf)
-    std::fprintf(f, "%s\tEnd Site\n%s\t{\n%s\t\tOFFSET 0 0 0\n%s\t}\n", ind.c_str(), ind.c_str(), ind.c_str(),
-                 ind.c_str());
-  std::fprintf(f, "%s}\n", ind.c_str());
-}
-
-void depth_first(const Skeleton& s, std::size_t j, std::vector<std::size_t>* order) {
-  order->push_back(j);
-  for (std::size_t c = j + 1; c < s.joint_count(); ++c)
-    if (s.parents[c] == static_cast<int>(j)) depth_first(s, c, order);
-}
 
 constexpr const char* kUsage =
     "usage: lmm decompress MODEL --clip N --out FILE.bvh [--raw RAW] [--start A] [--end B]\n";
@@ -127,28 +75,11 @@ class PoseSource {
   std::vector<float> y_;
 };
 
-void write_frame(std::FILE* f, const Pose& pose, const std::vector<std::size_t>& order) {
-  for (std::size_t j : order) {
-    double a, b, c;
-    euler_zyx(pose.local_rotations[j], &a, &b, &c);
-    if (j <= 1) {
-      const Vec3& p = pose.local_positions[j];
-      std::fprintf(f, "%.6f %.6f %.6f ", p.x * kCentimetres, p.y * kCentimetres, p.z * kCentimetres);
-    }
-    std::fprintf(f, "%.6f %.6f %.6f ", a, b, c);
-  }
-  std::fprintf(f, "\n");
-}
-
 // Frames [first, last) of the database as BVH into `f`; the root starts at the origin and moves
 // by each frame's velocities (stored in the root's frame).
 Status write_bvh(std::FILE* f, const Model& model, PoseSource& source, std::uint32_t first, std::uint32_t last) {
   const Skeleton& s = model.skeleton();
-  std::fprintf(f, "HIERARCHY\n");
-  write_joint(f, s, 0, 0);
-  std::vector<std::size_t> order;
-  depth_first(s, 0, &order);
-  std::fprintf(f, "MOTION\nFrames: %u\nFrame Time: %.8f\n", last - first, 1.0 / s.fps);
+  const BvhWriter bvh(f, s, last - first);
   Pose pose(s);
   Vec3 root_pos;
   Quat root_rot;
@@ -157,11 +88,8 @@ Status write_bvh(std::FILE* f, const Model& model, PoseSource& source, std::uint
     if (Status st = source.pose(k, pose); !st) return st;
     pose.local_positions[0] = root_pos;
     pose.local_rotations[0] = root_rot;
-    write_frame(f, pose, order);
-    const Vec3 v = quat_rotate(root_rot, pose.root_velocity);
-    const Vec3 w = quat_rotate(root_rot, pose.root_angular_velocity);
-    root_pos = Vec3{root_pos.x + v.x * dt, root_pos.y + v.y * dt, root_pos.z + v.z * dt};
-    root_rot = normalised(quat_mul(from_rotation_vector(Vec3{w.x * dt, w.y * dt, w.z * dt}), root_rot));
+    bvh.frame(pose);
+    integrate_root(root_pos, root_rot, pose.root_velocity, pose.root_angular_velocity, dt);
   }
   return Status::success();
 }

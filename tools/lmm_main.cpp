@@ -22,6 +22,7 @@ void usage(std::FILE* out) {
                "  decompress MODEL --clip N --out FILE.bvh  write a clip's reconstructed motion as BVH\n"
                "  import-holden FILE.bin OUT.lmm  convert a reference-implementation decompressor\n"
                "  eval MODEL IN.f32 OUT.f32 [--role R]  run one network on raw float32 rows\n"
+               "  play MODEL --input SCRIPT.json --mode basic|learned  drive a character with a scripted pad\n"
                "\n"
                "LMM_ARCH=PATH forces a kernel path; this build runs these here:");
   for (lmm::KernelPath p : lmm::available_kernel_paths()) std::fprintf(out, " %s", lmm::kernel_path_name(p));
@@ -47,6 +48,7 @@ int main(int argc, char** argv) {
   if (command == "decompress") return lmm::tools::command_decompress(args);
   if (command == "import-holden") return lmm::tools::command_import_holden(args);
   if (command == "eval") return lmm::tools::command_eval(args);
+  if (command == "play") return lmm::tools::command_play(args);
   std::fprintf(stderr, "lmm: unknown command '%s'\n\n", command.c_str());
   usage(stderr);
   return 2;

@@ -50,5 +50,21 @@ void forward_kinematics(Span<const int> parents, Pose& pose) noexcept;
 Quat quat_from_xform_xy(const float* m) noexcept;
 Quat quat_mul(const Quat& a, const Quat& b) noexcept;
 Vec3 quat_rotate(const Quat& q, const Vec3& v) noexcept;
+// The inverse rotation of a unit quaternion.
+Quat quat_conjugate(const Quat& q) noexcept;
+// q / |q| (the identity for a zero quaternion).
+Quat quat_normalised(const Quat& q) noexcept;
+// q or -q, whichever has w >= 0: the same rotation, the shorter way round.
+Quat quat_abs(const Quat& q) noexcept;
+// The rotation by |v| radians about v / |v| (a rotation vector, "scaled angle-axis"), and back
+// (quat_to_rotation_vector gives the shorter way round).
+Quat quat_from_rotation_vector(const Vec3& v) noexcept;
+Vec3 quat_to_rotation_vector(const Quat& q) noexcept;
+
+// Moves a root (position, rotation: character space to world) on by one step of `dt` seconds at
+// `velocity` and `angular_velocity`, both given in the root's own frame (as the pose vector's
+// root_velocity and root_angular_velocity are).
+void integrate_root(Vec3& position, Quat& rotation, const Vec3& velocity, const Vec3& angular_velocity,
+                    float dt) noexcept;
 
 }  // namespace lmm

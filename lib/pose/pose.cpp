@@ -29,6 +29,40 @@ Vec3 quat_rotate(const Quat& q, const Vec3& v) noexcept {
               v.z + q.w * t.z + (q.x * t.y - q.y * t.x)};
 }
 
+Quat quat_conjugate(const Quat& q) noexcept { return Quat{q.w, -q.x, -q.y, -q.z}; }
+
+Quat quat_normalised(const Quat& q) noexcept {
+  const float n = std::sqrt(q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z);
+  if (!(n > 0.0f)) return Quat{};
+  return Quat{q.w / n, q.x / n, q.y / n, q.z / n};
+}
+
+Quat quat_abs(const Quat& q) noexcept { return q.w < 0.0f ? Quat{-q.w, -q.x, -q.y, -q.z} : q; }
+
+Quat quat_from_rotation_vector(const Vec3& v) noexcept {
+  // In double: small angles lose nothing to sin(a/2)/a's cancellation.
+  const double angle = std::sqrt(double(v.x) * v.x + double(v.y) * v.y + double(v.z) * v.z);
+  if (angle < 1e-9) return quat_normalised(Quat{1.0f, v.x * 0.5f, v.y * 0.5f, v.z * 0.5f});
+  const double s = std::sin(angle * 0.5) / angle;
+  return Quat{float(std::cos(angle * 0.5)), float(v.x * s), float(v.y * s), float(v.z * s)};
+}
+
+Vec3 quat_to_rotation_vector(const Quat& q) noexcept {
+  const Quat a = quat_abs(q);
+  const double s = std::sqrt(double(a.x) * a.x + double(a.y) * a.y + double(a.z) * a.z);
+  if (s < 1e-9) return Vec3{2.0f * a.x, 2.0f * a.y, 2.0f * a.z};
+  const double k = 2.0 * std::atan2(s, double(a.w)) / s;
+  return Vec3{float(a.x * k), float(a.y * k), float(a.z * k)};
+}
+
+void integrate_root(Vec3& position, Quat& rotation, const Vec3& velocity, const Vec3& angular_velocity,
+                    float dt) noexcept {
+  const Vec3 v = quat_rotate(rotation, velocity);
+  const Vec3 w = quat_rotate(rotation, angular_velocity);
+  position = Vec3{position.x + v.x * dt, position.y + v.y * dt, position.z + v.z * dt};
+  rotation = quat_normalised(quat_mul(quat_from_rotation_vector(Vec3{w.x * dt, w.y * dt, w.z * dt}), rotation));
+}
+
 namespace {
 
 Vec3 cross(const Vec3& a, const Vec3& b) noexcept {
@@ -41,11 +75,6 @@ Vec3 normalised(const Vec3& v) noexcept {
   return Vec3{v.x / n, v.y / n, v.z / n};
 }
 
-Quat normalised(const Quat& q) noexcept {
-  const float n = std::sqrt(q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z);
-  if (!(n > 0.0f)) return Quat{};
-  return Quat{q.w / n, q.x / n, q.y / n, q.z / n};
-}
 
 // Rotation matrix (columns c0 c1 c2) to quaternion, branching on the largest diagonal term.
 Quat quat_from_columns(const Vec3& c0, const Vec3& c1, const Vec3& c2) noexcept {
@@ -66,7 +95,7 @@ Quat quat_from_columns(const Vec3& c0, const Vec3& c1, const Vec3& c2) noexcept 
       q = Quat{1.0f + m00 + m11 + m22, m21 - m12, m02 - m20, m10 - m01};
     }
   }
-  return normalised(q);
+  return quat_normalised(q);
 }
 
 Vec3 load3(const float* p) noexcept { return Vec3{p[0], p[1], p[2]}; }

@@ -173,6 +173,13 @@ def cmd_export(args) -> int:
     from . import export, fit, lmmfile
     from .database import Database
     db = Database.load(args.database)
+    out = Path(args.out)
+    if args.raw_only:
+        n = lmmfile.write(out / "raw.lmm", export.raw_file(db, {"database": Path(args.database).name, "fps": db.fps}))
+        _log(f"export: {out / 'raw.lmm'} ({n} bytes, {db.frames} frames)")
+        return 0
+    if args.fit is None:
+        raise UserError("export: give the fit folder (or --raw-only for raw.lmm alone)")
     ck, z = fit.fit_latents(db, args.fit, log=_log)
     nets = export.networks_from_checkpoint(ck, z.shape[1])
     extra = _extra_networks(args, db, z)
@@ -194,8 +201,10 @@ def cmd_export(args) -> int:
         extra = [quantise.quantise_role(n, x_t, z_t, opts.calibration, opts.float_first) for n in extra]
         meta.update({f"{n.role}_weights": quantise.weights_note(n) for n in extra})
     networks += extra
-    out = Path(args.out)
-    n1 = lmmfile.write(out / "model.lmm", export.model_file(db, networks, z, meta, x_t, z_t))
+    model = export.model_file(db, networks, z, meta, x_t, z_t)
+    if args.networks_only:
+        model.database = None  # learned motion matching needs no per-frame data
+    n1 = lmmfile.write(out / "model.lmm", model)
     if args.no_raw:
         _log(f"export: {out / 'model.lmm'} ({n1} bytes)")
         return 0
@@ -429,12 +438,17 @@ def _add_export(sub) -> None:
     e = sub.add_parser("export", help="write model.lmm and raw.lmm",
                        description="Write model.lmm (networks + x, z) and raw.lmm (x, y) from a fit.")
     e.add_argument("database", help=".npz from 'database'")
-    e.add_argument("fit", help="the fit's output folder (or its checkpoint.pt)")
+    e.add_argument("fit", nargs="?", help="the fit's output folder (or its checkpoint.pt); not with --raw-only")
     e.add_argument("--out", required=True, help="output folder")
     e.add_argument("--with-compressor", action="store_true", help="also store the Compressor")
     e.add_argument("--stepper", help="also store the Stepper of this fit-stepper folder (or checkpoint)")
     e.add_argument("--projector", help="also store the Projector of this fit-projector folder (or checkpoint)")
     e.add_argument("--no-raw", action="store_true", help="write model.lmm only (raw.lmm depends on the database alone)")
+    e.add_argument("--networks-only", action="store_true",
+                   help="model.lmm without the database x, z: what learned motion matching (stepper, projector, "
+                        "decompressor) needs, and no per-frame data")
+    e.add_argument("--raw-only", action="store_true",
+                   help="write raw.lmm only, from the database alone (no fit needed): basic motion matching's data")
     e.add_argument("--int8", action="store_true",
                    help="int8 weights (post-training quantisation, or the scales of a 'finetune' fit; the stepper "
                         "and projector by PTQ); the first layer stays float32 unless --all-int8")
