@@ -12,16 +12,22 @@ function(lmm_layout_rules json key out_var)
     string(JSON name GET "${json}" ${key} ${i} name)
     string(JSON size ERROR_VARIABLE no_size GET "${json}" ${key} ${i} size)
     string(JSON per_joint ERROR_VARIABLE no_per_joint GET "${json}" ${key} ${i} per_joint)
+    string(JSON weight ERROR_VARIABLE no_weight GET "${json}" ${key} ${i} matcher_weight)
     if(no_size)
       set(size 0)
     endif()
     if(no_per_joint)
       set(per_joint 0)
     endif()
+    if(no_weight)
+      set(weight 0)  # not a matcher feature (the pose segments)
+    elseif(NOT weight MATCHES "^[0-9]+(\\.[0-9]*)?([eE][-+]?[0-9]+)?$")
+      message(FATAL_ERROR "${LMM_LAYOUTS_JSON}: ${key} segment '${name}' has matcher_weight '${weight}', not a number >= 0")
+    endif()
     if((size EQUAL 0) EQUAL (per_joint EQUAL 0))
       message(FATAL_ERROR "${LMM_LAYOUTS_JSON}: ${key} segment '${name}' needs exactly one of size and per_joint")
     endif()
-    string(APPEND rules "    {\"${name}\", ${size}, ${per_joint}},\n")
+    string(APPEND rules "    {\"${name}\", ${size}, ${per_joint}, static_cast<float>(${weight})},\n")
   endforeach()
   set(${out_var} "${rules}" PARENT_SCOPE)
 endfunction()
@@ -39,10 +45,13 @@ namespace lmm::layouts {
 
 // One segment of a vector layout: `size` values, or `per_joint` values for each stored joint
 // (joints 1..J-1; joint 0 is the simulation bone). Exactly one of the two is nonzero.
+// matcher_weight: the feature's weight in the matching search (lmm/search.h: the segment's
+// standard deviation is divided by it); 0 where the table gives none (the pose segments).
 struct SegmentRule {
   const char* name;
   std::uint32_t size;
   std::uint32_t per_joint;
+  float matcher_weight;
 };
 
 // The feature vector x, in order.
