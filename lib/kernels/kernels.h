@@ -23,6 +23,19 @@ using DenseI8SingleFn = void (*)(const PackedDenseI8& layer, const float* in, fl
 using DenseI8BatchFn = void (*)(const PackedDenseI8& layer, const float* in, std::size_t in_stride, float* out,
                                 std::size_t out_stride, std::size_t rows, std::uint8_t* quantised);
 
+// The matching search's distances (lmm/search.h): the 16 frames of one block of stored features,
+// dimension-major (block[d * 16 + lane]), to `target`: per lane, acc = 0, then for d in order
+// diff = v - target[d]; acc = acc + weight[d] * (diff * diff); out16[lane] = acc. The same
+// operations in the same order on every path (no fused multiply-add), so the distances are
+// bit-identical on all of them. f16 blocks hold IEEE half bits, i8 blocks signed bytes.
+constexpr std::uint32_t kSearchLanes = 16;
+using BlockDistancesF32Fn = void (*)(const float* block, std::uint32_t dims, const float* target, const float* weight,
+                                     float* out16);
+using BlockDistancesF16Fn = void (*)(const std::uint16_t* block, std::uint32_t dims, const float* target,
+                                     const float* weight, float* out16);
+using BlockDistancesI8Fn = void (*)(const std::int8_t* block, std::uint32_t dims, const float* target,
+                                    const float* weight, float* out16);
+
 struct KernelSet {
   KernelPath path;
   std::uint32_t block_panels;  // the weight layout these kernels stream (kernels/packed.h)
@@ -31,6 +44,9 @@ struct KernelSet {
   std::uint32_t block_panels_i8;
   DenseI8SingleFn dense_i8_single;
   DenseI8BatchFn dense_i8_batch;
+  BlockDistancesF32Fn block_distances_f32;
+  BlockDistancesF16Fn block_distances_f16;
+  BlockDistancesI8Fn block_distances_i8;
 };
 
 // int8 kernels of one path; Ops is the instruction set's dot-product step (kernels_i8_impl.hpp).
@@ -64,13 +80,22 @@ struct Kernels {
 
 namespace {
 
-// A path's table from its float kernels F (Kernels<Arch>) and int8 kernels I (KernelsI8<Ops>).
+// A path's table from its float kernels F (Kernels<Arch>), int8 kernels I (KernelsI8<Ops>) and
+// search distances S (SearchKernels, kernels/search_impl.hpp, compiled in the path's own TU).
 // In an anonymous namespace, like every helper the per-instruction-set files share: each TU
 // keeps its own copy, compiled with its own flags.
-template <class F, class I>
+template <class F, class I, class S>
 KernelSet make_set(KernelPath path) noexcept {
-  return KernelSet{
-      path, F::block_panels, &F::dense_single, &F::dense_batch, I::block_panels, &I::dense_single, &I::dense_batch};
+  return KernelSet{path,
+                   F::block_panels,
+                   &F::dense_single,
+                   &F::dense_batch,
+                   I::block_panels,
+                   &I::dense_single,
+                   &I::dense_batch,
+                   &S::block_distances_f32,
+                   &S::block_distances_f16,
+                   &S::block_distances_i8};
 }
 
 }  // namespace

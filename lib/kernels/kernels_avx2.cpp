@@ -2,6 +2,7 @@
 // so no int16 pair can saturate; compiled with this instruction set's flags only.
 #include "kernels/kernels_i8_impl.hpp"
 #include "kernels/kernels_impl.hpp"
+#include "kernels/search_simd_impl.hpp"
 
 namespace lmm::detail {
 
@@ -28,7 +29,7 @@ template struct Kernels<Avx2>;
 template struct KernelsI8<OpsAvx2>;
 
 const KernelSet& kernel_set_AVX2() noexcept {
-  static const KernelSet set = make_set<Kernels<Avx2>, KernelsI8<OpsAvx2>>(KernelPath::AVX2);
+  static const KernelSet set = make_set<Kernels<Avx2>, KernelsI8<OpsAvx2>, SearchKernelsSimd<Avx2>>(KernelPath::AVX2);
   return set;
 }
 

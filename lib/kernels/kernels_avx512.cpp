@@ -6,6 +6,7 @@
 // this machine's noise); 12 and 24 were slower.
 #include "kernels/kernels_i8_impl.hpp"
 #include "kernels/kernels_impl.hpp"
+#include "kernels/search_simd_impl.hpp"
 
 namespace lmm::detail {
 
@@ -32,7 +33,9 @@ template struct Kernels<xsimd::avx512bw>;
 template struct KernelsI8<OpsAvx512Bw>;
 
 const KernelSet& kernel_set_AVX512() noexcept {
-  static const KernelSet set = make_set<Kernels<xsimd::avx512bw>, KernelsI8<OpsAvx512Bw>>(KernelPath::AVX512);
+  static const KernelSet set =
+      make_set<Kernels<xsimd::avx512bw>, KernelsI8<OpsAvx512Bw>, SearchKernelsSimd<xsimd::avx512bw>>(
+          KernelPath::AVX512);
   return set;
 }
 

@@ -2,6 +2,7 @@
 // weights; the 128 * sum(w) this adds is subtracted in the epilogue), with the AVX-512 path's
 // float kernels.
 #include "kernels/kernels_i8_impl.hpp"
+#include "kernels/search_simd_impl.hpp"
 
 #include <immintrin.h>
 
@@ -20,7 +21,9 @@ struct OpsAvx512Vnni : OpsDefaults<xsimd::avx512bw> {
 template struct KernelsI8<OpsAvx512Vnni>;
 
 const KernelSet& kernel_set_AVX512VNNI() noexcept {
-  static const KernelSet set = make_set<Kernels<xsimd::avx512bw>, KernelsI8<OpsAvx512Vnni>>(KernelPath::AVX512VNNI);
+  static const KernelSet set =
+      make_set<Kernels<xsimd::avx512bw>, KernelsI8<OpsAvx512Vnni>, SearchKernelsSimd<xsimd::avx512bw>>(
+          KernelPath::AVX512VNNI);
   return set;
 }
 

@@ -1,6 +1,7 @@
 // AVX-VNNI int8 kernels (vpdpbusd on 256-bit registers; inputs stored as q + 128), with the AVX2
 // path's float kernels.
 #include "kernels/kernels_i8_impl.hpp"
+#include "kernels/search_simd_impl.hpp"
 
 #include <immintrin.h>
 
@@ -22,7 +23,8 @@ struct OpsAvxVnni : OpsDefaults<Avx2> {
 template struct KernelsI8<OpsAvxVnni>;
 
 const KernelSet& kernel_set_AVXVNNI() noexcept {
-  static const KernelSet set = make_set<Kernels<Avx2>, KernelsI8<OpsAvxVnni>>(KernelPath::AVXVNNI);
+  static const KernelSet set =
+      make_set<Kernels<Avx2>, KernelsI8<OpsAvxVnni>, SearchKernelsSimd<Avx2>>(KernelPath::AVXVNNI);
   return set;
 }
 

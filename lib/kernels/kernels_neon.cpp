@@ -3,6 +3,7 @@
 // the same path.
 #include "kernels/kernels_i8_impl.hpp"
 #include "kernels/kernels_impl.hpp"
+#include "kernels/search_simd_impl.hpp"
 
 #include <arm_neon.h>
 
@@ -33,7 +34,8 @@ template struct Kernels<xsimd::neon>;
 template struct KernelsI8<OpsNeon>;
 
 const KernelSet& kernel_set_NEON() noexcept {
-  static const KernelSet set = make_set<Kernels<xsimd::neon>, KernelsI8<OpsNeon>>(KernelPath::NEON);
+  static const KernelSet set =
+      make_set<Kernels<xsimd::neon>, KernelsI8<OpsNeon>, SearchKernelsSimd<xsimd::neon>>(KernelPath::NEON);
   return set;
 }
 

@@ -3,6 +3,7 @@
 // adds to int32).
 #include "kernels/kernels_i8_impl.hpp"
 #include "kernels/kernels_impl.hpp"
+#include "kernels/search_simd_impl.hpp"
 
 #include <arm_neon.h>
 
@@ -33,7 +34,8 @@ template struct Kernels<xsimd::neon64>;
 template struct KernelsI8<OpsNeon64>;
 
 const KernelSet& kernel_set_NEON() noexcept {
-  static const KernelSet set = make_set<Kernels<xsimd::neon64>, KernelsI8<OpsNeon64>>(KernelPath::NEON);
+  static const KernelSet set =
+      make_set<Kernels<xsimd::neon64>, KernelsI8<OpsNeon64>, SearchKernelsSimd<xsimd::neon64>>(KernelPath::NEON);
   return set;
 }
 

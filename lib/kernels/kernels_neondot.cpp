@@ -2,6 +2,7 @@
 // the NEON path's float kernels (kernels_neon64.cpp). Compiled with -march=armv8.2-a+dotprod;
 // chosen only when the CPU reports asimddp.
 #include "kernels/kernels_i8_impl.hpp"
+#include "kernels/search_simd_impl.hpp"
 
 #include <arm_neon.h>
 
@@ -21,7 +22,8 @@ struct OpsNeonDot : OpsDefaults<xsimd::neon64> {
 template struct KernelsI8<OpsNeonDot>;
 
 const KernelSet& kernel_set_NEONDOT() noexcept {
-  static const KernelSet set = make_set<Kernels<xsimd::neon64>, KernelsI8<OpsNeonDot>>(KernelPath::NEONDOT);
+  static const KernelSet set =
+      make_set<Kernels<xsimd::neon64>, KernelsI8<OpsNeonDot>, SearchKernelsSimd<xsimd::neon64>>(KernelPath::NEONDOT);
   return set;
 }
 

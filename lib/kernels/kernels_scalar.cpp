@@ -6,6 +6,7 @@
 
 #include "kernels/int8_rules.h"
 #include "kernels/kernels.h"
+#include "kernels/search_impl.hpp"
 
 namespace lmm::detail {
 namespace {
@@ -111,7 +112,7 @@ void KernelsI8<ScalarI8>::dense_batch(const PackedDenseI8& layer, const float* i
 }
 
 const KernelSet& kernel_set_Scalar() noexcept {
-  static const KernelSet set = make_set<Kernels<ScalarArch>, KernelsI8<ScalarI8>>(KernelPath::Scalar);
+  static const KernelSet set = make_set<Kernels<ScalarArch>, KernelsI8<ScalarI8>, SearchKernels>(KernelPath::Scalar);
   return set;
 }
 

@@ -1,6 +1,7 @@
 // SSE4.1 kernels: float, and int8 with pmaddubsw on |q| and sign-adjusted weights (SSSE3).
 #include "kernels/kernels_i8_impl.hpp"
 #include "kernels/kernels_impl.hpp"
+#include "kernels/search_simd_impl.hpp"
 
 #include <smmintrin.h>
 
@@ -26,7 +27,8 @@ template struct Kernels<xsimd::sse4_1>;
 template struct KernelsI8<OpsSse41>;
 
 const KernelSet& kernel_set_SSE41() noexcept {
-  static const KernelSet set = make_set<Kernels<xsimd::sse4_1>, KernelsI8<OpsSse41>>(KernelPath::SSE41);
+  static const KernelSet set =
+      make_set<Kernels<xsimd::sse4_1>, KernelsI8<OpsSse41>, SearchKernelsSimd<xsimd::sse4_1>>(KernelPath::SSE41);
   return set;
 }
 

@@ -31,6 +31,25 @@ inline float half_to_float(std::uint16_t h) noexcept {
   return f;
 }
 
+// float32 -> the search index's float16 (lib/matching/search.cpp): the nearest IEEE half, ties
+// to even, saturated to +-65504 (never infinite), with magnitudes below 2^-14, the smallest
+// normal half, stored as zero (so that no subnormal half is stored: the search kernels convert
+// normal halves only). NaN is not expected (the database is finite) and gives the largest half.
+inline std::uint16_t float_to_half_search(float f) noexcept {
+  std::uint32_t bits;
+  std::memcpy(&bits, &f, sizeof bits);
+  const std::uint16_t sign = static_cast<std::uint16_t>((bits >> 16) & 0x8000u);
+  const std::uint32_t abs = bits & 0x7FFFFFFFu;
+  if (abs >= 0x477FF000u) return static_cast<std::uint16_t>(sign | 0x7BFFu);  // rounds to 65520 or more
+  if (abs < 0x38800000u) return sign;                                         // below 2^-14
+  // Rebias the exponent, keep 10 mantissa bits, round to nearest even (a carry into the exponent
+  // is the right answer).
+  const std::uint32_t rebased = abs - ((127u - 15u) << 23);
+  const std::uint32_t kept = rebased >> 13, rest = rebased & 0x1FFFu;
+  const std::uint32_t rounded = kept + ((rest > 0x1000u || (rest == 0x1000u && (kept & 1u))) ? 1u : 0u);
+  return static_cast<std::uint16_t>(sign | rounded);
+}
+
 inline bool half_is_finite(std::uint16_t h) noexcept { return ((h >> 10) & 0x1Fu) != 0x1Fu; }
 
 }  // namespace lmm::detail
