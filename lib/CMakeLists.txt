@@ -15,6 +15,7 @@ add_library(lmm STATIC
   network.cpp
   decompress.cpp
   matching.cpp
+  matching/search.cpp
   pose/pose.cpp)
 add_library(lmm::lmm ALIAS lmm)
 add_dependencies(lmm lmm_schema_cpp)

@@ -29,6 +29,7 @@ add_executable(lmm_tests
   cpp/test_int8.cpp
   cpp/test_matching.cpp
   cpp/test_layouts.cpp
+  cpp/test_search.cpp
   cpp/alloc_hook.cpp)
 target_include_directories(lmm_tests PRIVATE cpp)
 target_link_libraries(lmm_tests PRIVATE lmm::lmm lmm_writer GTest::gtest_main)

@@ -7,6 +7,7 @@
 #include "lmm/model.h"
 #include "lmm/pose.h"
 #include "lmm/reference.h"
+#include "lmm/search.h"
 #include "lmm/span.h"
 #include "lmm/status.h"
 #include "lmm/workspace.h"

@@ -38,8 +38,8 @@ struct SearchQuery {
 };
 
 struct SearchResult {
-  std::int64_t frame = -1;  // the best frame, or current_frame when none is nearer (-1: nothing searchable)
-  float cost = 0.0f;        // its squared normalised distance to the query
+  std::int64_t frame = -1;          // the best frame, or current_frame when none is nearer (-1: nothing searchable)
+  float cost = 0.0f;                // its squared normalised distance to the query (0 when frame is -1)
   std::uint64_t frames_tested = 0;  // rows whose distance was computed (brute force: all of them)
 };
 
@@ -47,15 +47,20 @@ class SearchIndex {
  public:
   // Normalises and stores the database features x of `model` (raw.lmm or model.lmm), in blocks
   // of 16 frames with their bounding boxes, for the model's kernel path. MissingData without a
-  // database x; InvalidArgument for an unknown storage.
+  // database x; InvalidArgument for an unknown storage; InvalidModel for an x segment without a
+  // matcher weight in schemas/layouts.json or for overlapping clips (a database without clips is
+  // one clip); Unsupported past 1024 features (a query's target lives on the stack).
   static Result<SearchIndex> build(const Model& model, const SearchIndexOptions& options = {});
 
   SearchIndex(SearchIndex&&) noexcept;
   SearchIndex& operator=(SearchIndex&&) noexcept;
   ~SearchIndex();
 
+  // The database's frames (every one is stored; only the valid ones can be returned).
   std::uint32_t frames() const noexcept;
+  // Values per query: the model's feature_size().
   std::uint32_t feature_size() const noexcept;
+  // How the normalised features are stored (SearchIndexOptions::storage).
   DType storage() const noexcept;
   // Bytes the index holds (features, boxes, masks, normalisation).
   std::size_t bytes() const noexcept;
@@ -71,8 +76,11 @@ class SearchIndex {
   std::unique_ptr<Impl> impl_;
 };
 
-// The nearest searchable frame to query.features. InvalidArgument for a query of the wrong size
-// or with NaN/inf values, OutOfRange for a current_frame past the database.
+// The nearest searchable frame to query.features. Searchable: valid (see ignore_clip_end) and,
+// when current_frame >= 0, not within ignore_surrounding frames of it in its clip (|f - current|
+// <= ignore_surrounding). The lowest frame wins ties. InvalidArgument for a query of the wrong
+// size or with NaN/inf values or a current_frame below -1, OutOfRange for a current_frame past
+// the database; `result` is only written on success.
 Status search(const SearchIndex& index, const SearchQuery& query, SearchMethod method, SearchResult& result) noexcept;
 
 }  // namespace lmm
