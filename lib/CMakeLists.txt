@@ -19,6 +19,7 @@ add_library(lmm STATIC
   matching/controller.cpp
   matching/inertialize.cpp
   matching/character.cpp
+  matching/search.cpp
   pose/pose.cpp)
 add_library(lmm::lmm ALIAS lmm)
 add_dependencies(lmm lmm_schema_cpp)
