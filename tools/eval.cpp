@@ -19,14 +19,6 @@ namespace {
 constexpr const char* kUsage =
     "usage: lmm eval MODEL IN.f32 OUT.f32 [--role decompressor|compressor|stepper|projector]\n";
 
-// The same file under another name (a symlink, a hard link, "./x") counts as the same: writing
-// OUT must never replace an input.
-bool same_file(const std::string& a, const std::string& b) {
-  if (a == b) return true;
-  struct stat sa, sb;
-  return ::stat(a.c_str(), &sa) == 0 && ::stat(b.c_str(), &sb) == 0 && sa.st_dev == sb.st_dev && sa.st_ino == sb.st_ino;
-}
-
 bool little_endian() {
   const std::uint32_t one = 1;
   std::uint8_t b;

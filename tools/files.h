@@ -15,6 +15,10 @@ namespace lmm::tools {
 // Appends the whole file at `path` to `out`; false when it cannot be opened or read.
 bool read_file(const std::string& path, std::vector<std::uint8_t>* out);
 
+// Whether two paths are the same string or name the same existing file (a link, another
+// spelling): a tool refuses to write over its inputs.
+bool same_file(const std::string& a, const std::string& b);
+
 // Writes `path` through PATH.tmp<pid> (created exclusively, so a stale one or a link is never
 // followed) renamed over it once `write` succeeds and the file is closed. On any failure the
 // temporary is removed, `path` is left as it was, and the Status names the file.

@@ -211,6 +211,20 @@ int parse(const std::vector<std::string>& args, Options* o) {
     std::fprintf(stderr, "%s", kUsage);
     return 2;
   }
+  // Never write over an input (by path or through a link).
+  for (const std::string* out : {&o->out, &o->stats}) {
+    if (out->empty()) continue;
+    for (const std::string* in : {&o->model, &o->input, &o->beside}) {
+      if (!in->empty() && same_file(*out, *in)) {
+        std::fprintf(stderr, "lmm play: %s is an input; write the output elsewhere\n", out->c_str());
+        return 2;
+      }
+    }
+  }
+  if (!o->out.empty() && o->out == o->stats) {
+    std::fprintf(stderr, "lmm play: --out and --stats name the same file\n");
+    return 2;
+  }
   return 0;
 }
 

@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "lmm/kernel_path.h"
@@ -37,8 +38,8 @@ struct Segment {
 struct Layout {
   std::uint32_t size = 0;
   std::vector<Segment> segments;
-  // nullptr when there is no segment of that name.
-  const Segment* find(const std::string& name) const noexcept;
+  // nullptr when there is no segment of that name (a string_view: no allocation on the hot path).
+  const Segment* find(std::string_view name) const noexcept;
 };
 
 struct Skeleton {

@@ -136,7 +136,7 @@ std::size_t NetworkInfo::multiply_adds() const noexcept {
   return n;
 }
 
-const Segment* Layout::find(const std::string& name) const noexcept {
+const Segment* Layout::find(std::string_view name) const noexcept {
   for (const Segment& s : segments)
     if (s.name == name) return &s;
   return nullptr;

@@ -86,8 +86,12 @@ TEST(Character, BasicPlaysTheDatabaseFrameByFrameBetweenSearches) {
     ASSERT_TRUE(c->tick(pad_for(f), kDt, scratch).ok());
     const TickStats& st = c->stats();
     EXPECT_EQ(st.searched, f % 10 == 0) << "frame " << f;
-    if (!st.transitioned && f > 0) EXPECT_EQ(st.frame, last + 1) << "between searches the next frame plays";
-    if (st.searched && f > 0) EXPECT_GE(st.cost, 0.0f);
+    if (!st.transitioned && f > 0) {
+      EXPECT_EQ(st.frame, last + 1) << "between searches the next frame plays";
+    }
+    if (st.searched && f > 0) {
+      EXPECT_GE(st.cost, 0.0f);
+    }
     // Searches never land within ignore_clip_end of a clip's end, so playback never leaves a clip.
     const std::uint32_t end = st.frame < half ? half : b.model.database().frames;
     EXPECT_LT(st.frame, end);
@@ -110,7 +114,9 @@ TEST(Character, BasicMovesOnAtTheEndOfAClip) {
     searches += c->stats().searched;
     const std::int64_t frame = c->stats().frame;
     ASSERT_TRUE(frame >= 0 && frame < std::int64_t(b.model.database().frames));
-    if (f > 0 && c->stats().searched) EXPECT_TRUE(c->stats().transitioned) << "a clip's end forces a move";
+    if (f > 0 && c->stats().searched) {
+      EXPECT_TRUE(c->stats().transitioned) << "a clip's end forces a move";
+    }
   }
   EXPECT_GE(searches, 3) << "400 frames of clips of 120 need a search at each clip end";
 }
@@ -209,12 +215,12 @@ TEST(Character, NoAllocationPerTick) {
   TickScratch bs(b.model, 1), ls(*m, 1);
   ASSERT_TRUE(basic_c->tick(pad_for(0), kDt, bs).ok());
   ASSERT_TRUE(learned_c->tick(pad_for(0), kDt, ls).ok());
-  const std::size_t before = lmm_test_allocations();
-  for (int f = 1; f < 100; ++f) {
-    ASSERT_TRUE(basic_c->tick(pad_for(f), kDt, bs).ok());
-    ASSERT_TRUE(learned_c->tick(pad_for(f), kDt, ls).ok());
-  }
-  EXPECT_EQ(lmm_test_allocations(), before) << "a tick allocated";
+  std::size_t before = lmm_test_allocations();
+  for (int f = 1; f < 100; ++f) ASSERT_TRUE(basic_c->tick(pad_for(f), kDt, bs).ok());
+  EXPECT_EQ(lmm_test_allocations(), before) << "a basic tick allocated";
+  before = lmm_test_allocations();
+  for (int f = 1; f < 100; ++f) ASSERT_TRUE(learned_c->tick(pad_for(f), kDt, ls).ok());
+  EXPECT_EQ(lmm_test_allocations(), before) << "a learned tick allocated";
 }
 
 TEST(Character, BadUse) {
