@@ -4,7 +4,7 @@
 // character, basic (raw.lmm + its search index) or learned (the networks), measured in fresh
 // child processes above an empty one, for any number of databases.
 //
-//   lmm_characters --raw raw.lmm --model model.lmm [--int8 model_int8.lmm] [--count 256]
+//   lmm_characters [--raw raw.lmm] --model model.lmm [--int8 model_int8.lmm] [--count 256]
 //                  [--frames 600] [--memory-raw R.lmm]... [--memory-model M.lmm]...
 #include <algorithm>
 #include <chrono>
@@ -137,9 +137,9 @@ int main(int argc, char** argv) {
       (a == "--count" ? count : frames) = std::size_t(v);
     } else if (a == "--help" || a == "-h") {
       std::printf(
-          "usage: lmm_characters --raw raw.lmm --model model.lmm [--int8 model_int8.lmm] [--count 256]\n"
+          "usage: lmm_characters [--raw raw.lmm] --model model.lmm [--int8 model_int8.lmm] [--count 256]\n"
           "                      [--frames 600] [--memory-raw R.lmm]... [--memory-model M.lmm]...\n\n"
-          "Frames per second of --count characters on one core (basic on RAW; learned on MODEL and\n"
+          "Frames per second of --count characters on one core (basic on RAW if given; learned on MODEL and\n"
           "INT8, one by one and batched), and the peak resident memory of a process serving one\n"
           "character (basic on each --memory-raw, learned on each --memory-model), as JSON.\n");
       return 0;
@@ -148,8 +148,8 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  if (raw_path.empty() || model_path.empty()) {
-    std::fprintf(stderr, "usage: lmm_characters --raw raw.lmm --model model.lmm [--int8 model_int8.lmm] (--help)\n");
+  if (model_path.empty()) {
+    std::fprintf(stderr, "usage: lmm_characters [--raw raw.lmm] --model model.lmm [--int8 model_int8.lmm] (--help)\n");
     return 2;
   }
   std::printf("{\"count\": %zu, \"frames\": %zu, \"crowd\": [", count, frames);
@@ -158,8 +158,9 @@ int main(int argc, char** argv) {
     std::string path;
     lmm::CharacterMode mode;
   };
-  std::vector<Case> cases{{"basic", raw_path, lmm::CharacterMode::Basic},
-                          {"learned float32", model_path, lmm::CharacterMode::Learned}};
+  std::vector<Case> cases;
+  if (!raw_path.empty()) cases.push_back({"basic", raw_path, lmm::CharacterMode::Basic});
+  cases.push_back({"learned float32", model_path, lmm::CharacterMode::Learned});
   if (!int8_path.empty()) cases.push_back({"learned int8", int8_path, lmm::CharacterMode::Learned});
   bool first = true;
   for (const Case& c : cases) {

@@ -80,7 +80,16 @@ Status build_query(const Model& model, Span<const float> current, const Trajecto
                    const Vec3& root_position, const Quat& root_rotation, Span<float> query);
 
 // A critically damped spring of half-life `halflife` (s) moving x (velocity v) toward zero for
-// `dt` seconds, exactly: how an inertialization offset decays.
+// `dt` seconds, exactly: how an inertialization offset decays. SpringDecay computes the
+// exponential once for any number of values.
+class SpringDecay {
+ public:
+  SpringDecay(float halflife, float dt) noexcept;
+  void operator()(Vec3& x, Vec3& v) const noexcept;
+
+ private:
+  float y_ = 0.0f, e_ = 1.0f, dt_ = 0.0f;
+};
 void spring_decay(Vec3& x, Vec3& v, float halflife, float dt) noexcept;
 
 // The facing of a rotation: the angle (radians, about +y, 0 = facing +z) of its forward axis.

@@ -121,11 +121,15 @@ Status build_query(const Model& model, Span<const float> current, const Trajecto
   return Status::success();
 }
 
-void spring_decay(Vec3& x, Vec3& v, float halflife, float dt) noexcept {
-  const float y = half_damping(halflife), e = std::exp(-y * dt);
-  const Vec3 j1 = add(v, scale(x, y));
-  x = scale(add(x, scale(j1, dt)), e);
-  v = scale(sub(v, scale(j1, y * dt)), e);
+SpringDecay::SpringDecay(float halflife, float dt) noexcept
+    : y_(half_damping(halflife)), e_(std::exp(-half_damping(halflife) * dt)), dt_(dt) {}
+
+void SpringDecay::operator()(Vec3& x, Vec3& v) const noexcept {
+  const Vec3 j1 = add(v, scale(x, y_));
+  x = scale(add(x, scale(j1, dt_)), e_);
+  v = scale(sub(v, scale(j1, y_ * dt_)), e_);
 }
+
+void spring_decay(Vec3& x, Vec3& v, float halflife, float dt) noexcept { SpringDecay(halflife, dt)(x, v); }
 
 }  // namespace lmm

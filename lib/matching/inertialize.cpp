@@ -15,6 +15,16 @@ Vec3 add(const Vec3& a, const Vec3& b) noexcept { return Vec3{a.x + b.x, a.y + b
 Vec3 sub(const Vec3& a, const Vec3& b) noexcept { return Vec3{a.x - b.x, a.y - b.y, a.z - b.z}; }
 float length(const Vec3& a) noexcept { return std::sqrt(a.x * a.x + a.y * a.y + a.z * a.z); }
 
+// Offsets below these (with their rates) are zero: a millionth of a radian or a tenth of a
+// micrometre is nothing to see, and exact zeros let update() skip the settled joints.
+constexpr float kSettledRadians = 1e-6f, kSettledMetres = 1e-7f;
+
+void settle(Vec3& x, Vec3& v, float below) noexcept {
+  if (std::fabs(x.x) < below && std::fabs(x.y) < below && std::fabs(x.z) < below && std::fabs(v.x) < below &&
+      std::fabs(v.y) < below && std::fabs(v.z) < below)
+    x = v = Vec3{};
+}
+
 Status check(const Pose& p, std::size_t joints, const char* what) {
   if (p.joint_count() != joints || p.local_positions.size() != joints || p.local_velocities.size() != joints ||
       p.local_angular_velocities.size() != joints)
@@ -64,16 +74,22 @@ Status Inertializer::update(const Pose& in, float halflife, float dt, Pose& out)
   out.local_positions[0] = in.local_positions[0];
   out.local_velocities[0] = in.local_velocities[0];
   out.local_angular_velocities[0] = in.local_angular_velocities[0];
+  const SpringDecay decay(halflife, dt);
   for (std::size_t j = 1; j < J; ++j) {
-    spring_decay(rotation_[j], angular_velocity_[j], halflife, dt);
-    spring_decay(position_[j], velocity_[j], halflife, dt);
-    out.local_rotations[j] = quat_mul(quat_from_rotation_vector(rotation_[j]), in.local_rotations[j]);
+    decay(rotation_[j], angular_velocity_[j]);
+    decay(position_[j], velocity_[j]);
+    settle(rotation_[j], angular_velocity_[j], kSettledRadians);
+    settle(position_[j], velocity_[j], kSettledMetres);
+    // A settled joint (most of them, most of the time) costs no trigonometry.
+    const bool still = rotation_[j].x == 0.0f && rotation_[j].y == 0.0f && rotation_[j].z == 0.0f;
+    out.local_rotations[j] =
+        still ? in.local_rotations[j] : quat_mul(quat_from_rotation_vector(rotation_[j]), in.local_rotations[j]);
     out.local_angular_velocities[j] = add(in.local_angular_velocities[j], angular_velocity_[j]);
     out.local_positions[j] = add(in.local_positions[j], position_[j]);
     out.local_velocities[j] = add(in.local_velocities[j], velocity_[j]);
   }
-  spring_decay(root_velocity_, root_velocity_rate_, halflife, dt);
-  spring_decay(root_angular_velocity_, root_angular_velocity_rate_, halflife, dt);
+  decay(root_velocity_, root_velocity_rate_);
+  decay(root_angular_velocity_, root_angular_velocity_rate_);
   out.root_velocity = add(in.root_velocity, root_velocity_);
   out.root_angular_velocity = add(in.root_angular_velocity, root_angular_velocity_);
   out.contacts[0] = in.contacts[0];
