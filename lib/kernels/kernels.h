@@ -36,6 +36,13 @@ using BlockDistancesF16Fn = void (*)(const std::uint16_t* block, std::uint32_t d
 using BlockDistancesI8Fn = void (*)(const std::int8_t* block, std::uint32_t dims, const float* target,
                                     const float* weight, float* out16);
 
+// Lower bounds of 16 boxes at once: box[d * 32 + lane] is box lane's low end in dimension d,
+// box[d * 32 + 16 + lane] its high end; per lane, acc = 0, then for d in order
+// gap = max(max(lo - target[d], target[d] - hi), 0); acc = acc + weight[d] * (gap * gap). Rounding
+// is monotone, so for any point v inside a box this is at most the block distance of v, exactly.
+using BoxBoundsFn = void (*)(const float* box, std::uint32_t dims, const float* target, const float* weight,
+                             float* out16);
+
 struct KernelSet {
   KernelPath path;
   std::uint32_t block_panels;  // the weight layout these kernels stream (kernels/packed.h)
@@ -47,6 +54,7 @@ struct KernelSet {
   BlockDistancesF32Fn block_distances_f32;
   BlockDistancesF16Fn block_distances_f16;
   BlockDistancesI8Fn block_distances_i8;
+  BoxBoundsFn box_bounds;
 };
 
 // int8 kernels of one path; Ops is the instruction set's dot-product step (kernels_i8_impl.hpp).
@@ -95,7 +103,8 @@ KernelSet make_set(KernelPath path) noexcept {
                    &I::dense_batch,
                    &S::block_distances_f32,
                    &S::block_distances_f16,
-                   &S::block_distances_i8};
+                   &S::block_distances_i8,
+                   &S::box_bounds};
 }
 
 }  // namespace

@@ -53,6 +53,24 @@ inline void block_distances(const T* block, std::uint32_t dims, const float* tar
   for (std::uint32_t l = 0; l < kSearchLanes; ++l) out16[l] = acc[l];
 }
 
+inline void box_bounds_scalar(const float* box, std::uint32_t dims, const float* target, const float* weight,
+                              float* out16) noexcept {
+  float acc[kSearchLanes];
+  for (std::uint32_t l = 0; l < kSearchLanes; ++l) acc[l] = 0.0f;
+  for (std::uint32_t d = 0; d < dims; ++d) {
+    const float* lo = box + std::size_t(d) * 2 * kSearchLanes;
+    const float* hi = lo + kSearchLanes;
+    const float t = target[d], w = weight[d];
+    for (std::uint32_t l = 0; l < kSearchLanes; ++l) {
+      const float below = lo[l] - t, above = t - hi[l];
+      const float m = below > above ? below : above;
+      const float gap = m > 0.0f ? m : 0.0f;
+      acc[l] = acc[l] + w * (gap * gap);
+    }
+  }
+  for (std::uint32_t l = 0; l < kSearchLanes; ++l) out16[l] = acc[l];
+}
+
 // The scalar path's search entries (make_set's S).
 struct SearchKernels {
   static void block_distances_f32(const float* block, std::uint32_t dims, const float* target, const float* weight,
@@ -66,6 +84,9 @@ struct SearchKernels {
   static void block_distances_i8(const std::int8_t* block, std::uint32_t dims, const float* target, const float* weight,
                                  float* out16) {
     block_distances<SearchLoadI8>(block, dims, target, weight, out16);
+  }
+  static void box_bounds(const float* box, std::uint32_t dims, const float* target, const float* weight, float* out16) {
+    box_bounds_scalar(box, dims, target, weight, out16);
   }
 };
 

@@ -66,6 +66,23 @@ struct SearchKernelsSimd {
                                  float* out16) {
     run<LoadI8>(block, dims, target, weight, out16);
   }
+  // box_bounds_scalar on registers: max(max(below, above), 0) is the scalar's selects (no NaN
+  // reaches here; -0 and +0 square alike).
+  static void box_bounds(const float* box, std::uint32_t dims, const float* target, const float* weight, float* out16) {
+    B acc[R];
+    for (std::uint32_t r = 0; r < R; ++r) acc[r] = B(0.0f);
+    for (std::uint32_t d = 0; d < dims; ++d) {
+      const float* lo = box + std::size_t(d) * 2 * kSearchLanes;
+      const float* hi = lo + kSearchLanes;
+      const B t(target[d]), w(weight[d]);
+      for (std::uint32_t r = 0; r < R; ++r) {
+        const B below = B::load_unaligned(lo + r * W) - t, above = t - B::load_unaligned(hi + r * W);
+        const B gap = xsimd::max(xsimd::max(below, above), B(0.0f));
+        acc[r] = acc[r] + w * (gap * gap);
+      }
+    }
+    for (std::uint32_t r = 0; r < R; ++r) acc[r].store_unaligned(out16 + r * W);
+  }
 };
 
 }  // namespace

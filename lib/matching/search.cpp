@@ -31,7 +31,7 @@ constexpr std::uint32_t kSmallPerLarge = 4;             // small blocks per larg
 constexpr std::uint32_t kMaxDims = 1024;
 // Box bounds are exact lower bounds of the distances computed in the same order (rounding is
 // monotone), so no slack is needed; this one costs nothing and keeps a block brute force could
-// pick from from ever being skipped should a compiler ever evaluate the two differently.
+// pick from from ever being skipped should the two ever be evaluated differently.
 constexpr float kBoundSlack = 1.0f - 1e-5f;
 // The trainer's floor on a segment's standard deviation (fit.matcher_scale's group_std).
 constexpr double kStdFloor = 1e-8;
@@ -68,11 +68,11 @@ struct SearchIndex::Impl {
   // Bit l of valid[b]: frame 16 b + l may be returned (in a clip, not within ignore_clip_end of
   // its end). Padding lanes are 0.
   std::vector<std::uint16_t> valid;
-  // Per block, the box (dims lows, then dims highs) of its valid frames in the storage domain
-  // (I8: the integers; F16: the half values as floats). Blocks without valid frames have none
-  // worth reading (their mask says so).
-  std::vector<float> small_box, large_box;
-  std::vector<std::uint8_t> large_valid;  // any valid frame in the large block
+  // The boxes of the valid frames of every small (16-frame) and large (64-frame) block in the
+  // storage domain (I8: the integers; F16: the half values as floats), grouped 16 boxes at a time
+  // for the box_bounds kernel: group[d][lo 16 lanes, hi 16 lanes]. A box without valid frames
+  // (and the padding of the last group) is [+inf, -inf]: its bound is +inf, never searched.
+  std::vector<float> small_boxes, large_boxes;
   // The clips as disjoint [start, end) ranges sorted by start, for ignore_surrounding.
   std::vector<std::pair<std::uint32_t, std::uint32_t>> clips;
 
@@ -234,51 +234,44 @@ float stored(const Impl& ix, std::uint32_t b, std::uint32_t d, std::uint32_t lan
   return 0.0f;
 }
 
+// Box `i`'s low end in dimension d inside its group of 16 (the high end is 16 floats on).
+inline float* box_low(std::vector<float>& groups, std::uint32_t dims, std::uint32_t i, std::uint32_t d) noexcept {
+  return groups.data() + (std::size_t(i / kLanes) * dims + d) * 2 * kLanes + i % kLanes;
+}
+
 void boxes(Impl& ix) {
   const std::uint32_t dims = ix.dims;
   const float inf = std::numeric_limits<float>::infinity();
-  auto reset = [&](float* box) {
-    std::fill(box, box + dims, inf);
-    std::fill(box + dims, box + 2 * dims, -inf);
+  auto reset = [&](std::vector<float>& groups, std::uint32_t count) {
+    const std::uint32_t n = (count + kLanes - 1) / kLanes;
+    groups.resize(std::size_t(n) * dims * 2 * kLanes);
+    for (std::size_t i = 0; i < groups.size(); i += 2 * kLanes) {
+      std::fill_n(groups.begin() + static_cast<std::ptrdiff_t>(i), kLanes, inf);
+      std::fill_n(groups.begin() + static_cast<std::ptrdiff_t>(i + kLanes), kLanes, -inf);
+    }
   };
-  ix.small_box.resize(std::size_t(ix.blocks) * 2 * dims);
-  ix.large_box.resize(std::size_t(ix.large_blocks) * 2 * dims);
-  ix.large_valid.assign(ix.large_blocks, 0);
-  for (std::uint32_t g = 0; g < ix.large_blocks; ++g) reset(ix.large_box.data() + std::size_t(g) * 2 * dims);
+  reset(ix.small_boxes, ix.blocks);
+  reset(ix.large_boxes, ix.large_blocks);
   for (std::uint32_t b = 0; b < ix.blocks; ++b) {
-    float* box = ix.small_box.data() + std::size_t(b) * 2 * dims;
-    float* large = ix.large_box.data() + std::size_t(b / kSmallPerLarge) * 2 * dims;
-    reset(box);
-    if (ix.valid[b]) ix.large_valid[b / kSmallPerLarge] = 1;
     for (std::uint32_t lane = 0; lane < kLanes; ++lane) {
       if (!(ix.valid[b] & (1u << lane))) continue;
       for (std::uint32_t d = 0; d < dims; ++d) {
         const float v = stored(ix, b, d, lane);
-        box[d] = std::min(box[d], v);
-        box[dims + d] = std::max(box[dims + d], v);
-        large[d] = std::min(large[d], v);
-        large[dims + d] = std::max(large[dims + d], v);
+        float* small = box_low(ix.small_boxes, dims, b, d);
+        float* large = box_low(ix.large_boxes, dims, b / kSmallPerLarge, d);
+        small[0] = std::min(small[0], v);
+        small[kLanes] = std::max(small[kLanes], v);
+        large[0] = std::min(large[0], v);
+        large[kLanes] = std::max(large[kLanes], v);
       }
     }
   }
 }
 
-// Whether the box's lower bound on the distance of any of its frames reaches `best`: the sum, in
-// the kernels' order, of w_d * gap_d^2 with gap_d the distance from t_d to [lo_d, hi_d]. Stops as
-// soon as the partial sum reaches it (the terms are never negative).
-bool box_cannot_beat(const float* box, std::uint32_t dims, const float* target, const float* weight,
-                     float best) noexcept {
-  const float* lo = box;
-  const float* hi = box + dims;
-  float acc = 0.0f;
-  for (std::uint32_t d = 0; d < dims; ++d) {
-    const float below = lo[d] - target[d], above = target[d] - hi[d];
-    const float gap = below > 0.0f ? below : (above > 0.0f ? above : 0.0f);
-    acc = acc + weight[d] * (gap * gap);
-    if (acc * kBoundSlack >= best) return true;
-  }
-  return false;
-}
+// Whether a box's lower bound (box_bounds) cannot beat `best`. The bound never exceeds the
+// distance of a point inside the box computed in the same order (rounding is monotone), so no
+// slack is needed; kBoundSlack only makes the test more conservative.
+inline bool cannot_beat(float bound, float best) noexcept { return bound * kBoundSlack >= best; }
 
 // Frames of block b in [first, last] (inclusive; empty when first > last) as lane bits.
 std::uint32_t lanes_in(std::uint32_t b, std::int64_t first, std::int64_t last) noexcept {
@@ -367,10 +360,10 @@ DType SearchIndex::storage() const noexcept { return impl_->storage; }
 std::size_t SearchIndex::bytes() const noexcept {
   const Impl& ix = *impl_;
   return sizeof(Impl) + ix.data.size() +
-         (ix.mean.size() + ix.inverse_scale.size() + ix.weight.size() + ix.quant_scale.size() + ix.small_box.size() +
-          ix.large_box.size()) *
+         (ix.mean.size() + ix.inverse_scale.size() + ix.weight.size() + ix.quant_scale.size() + ix.small_boxes.size() +
+          ix.large_boxes.size()) *
              sizeof(float) +
-         ix.valid.size() * sizeof(std::uint16_t) + ix.large_valid.size() + ix.clips.size() * sizeof(ix.clips[0]);
+         ix.valid.size() * sizeof(std::uint16_t) + ix.clips.size() * sizeof(ix.clips[0]);
 }
 
 Span<const float> SearchIndex::mean() const noexcept { return Span<const float>(impl_->mean.data(), impl_->dims); }
@@ -429,18 +422,31 @@ Status search(const SearchIndex& index, const SearchQuery& query, SearchMethod m
       take_best(b, candidates(ix, b, skip_first, skip_last), out, best, frame);
     }
   } else {
+    // 16 large boxes' bounds at a time; a small group's 16 bounds when one of its large blocks
+    // survives. The bounds do not depend on `best`: each is compared with the best of its turn.
     const float* weight = ix.weight.data();
-    for (std::uint32_t g = 0; g < ix.large_blocks; ++g) {
-      if (!ix.large_valid[g]) continue;
-      if (box_cannot_beat(ix.large_box.data() + std::size_t(g) * 2 * dims, dims, target, weight, best)) continue;
-      const std::uint32_t end = std::min(ix.blocks, (g + 1) * kSmallPerLarge);
-      for (std::uint32_t b = g * kSmallPerLarge; b < end; ++b) {
-        const std::uint32_t mask = candidates(ix, b, skip_first, skip_last);
-        if (!mask) continue;
-        if (box_cannot_beat(ix.small_box.data() + std::size_t(b) * 2 * dims, dims, target, weight, best)) continue;
-        ix.distances(b, target, out);
-        tested += real_lanes(ix, b);
-        take_best(b, mask, out, best, frame);
+    alignas(64) float large_bounds[kLanes], small_bounds[kLanes];
+    std::uint32_t small_group = std::numeric_limits<std::uint32_t>::max();
+    const std::size_t group_floats = std::size_t(dims) * 2 * kLanes;
+    for (std::uint32_t lg = 0; lg * kLanes < ix.large_blocks; ++lg) {
+      ix.kernels->box_bounds(ix.large_boxes.data() + lg * group_floats, dims, target, weight, large_bounds);
+      const std::uint32_t g_end = std::min(ix.large_blocks, (lg + 1) * kLanes);
+      for (std::uint32_t g = lg * kLanes; g < g_end; ++g) {
+        if (cannot_beat(large_bounds[g % kLanes], best)) continue;
+        const std::uint32_t end = std::min(ix.blocks, (g + 1) * kSmallPerLarge);
+        for (std::uint32_t b = g * kSmallPerLarge; b < end; ++b) {
+          const std::uint32_t mask = candidates(ix, b, skip_first, skip_last);
+          if (!mask) continue;
+          if (b / kLanes != small_group) {
+            small_group = b / kLanes;
+            ix.kernels->box_bounds(ix.small_boxes.data() + small_group * group_floats, dims, target, weight,
+                                   small_bounds);
+          }
+          if (cannot_beat(small_bounds[b % kLanes], best)) continue;
+          ix.distances(b, target, out);
+          tested += real_lanes(ix, b);
+          take_best(b, mask, out, best, frame);
+        }
       }
     }
   }
