@@ -1,3 +1,23 @@
+# The matching search's benchmark (a plain program: no Google Benchmark needed), with nanoflann's
+# KD-tree as its peer when the build machine has it (libnanoflann-dev; header-only).
+add_executable(lmm_bench_search search_bench.cpp search_nanoflann.cpp)
+target_link_libraries(lmm_bench_search PRIVATE lmm::lmm)
+lmm_warnings(lmm_bench_search)
+find_package(nanoflann CONFIG QUIET)
+set(LMM_SEARCH_PEER_FLAGS -O3)
+if(NOT CMAKE_CROSSCOMPILING)
+  list(APPEND LMM_SEARCH_PEER_FLAGS -march=native)
+endif()
+if(TARGET nanoflann::nanoflann)
+  target_link_libraries(lmm_bench_search PRIVATE nanoflann::nanoflann)
+  set_source_files_properties(search_nanoflann.cpp PROPERTIES COMPILE_DEFINITIONS LMM_HAVE_NANOFLANN)
+  # nanoflann's header trips some of our warnings; it is not our code.
+  list(APPEND LMM_SEARCH_PEER_FLAGS -Wno-shadow -Wno-old-style-cast -Wno-cast-align)
+else()
+  message(STATUS "nanoflann not found: lmm_bench_search runs without its KD-tree peer (install libnanoflann-dev)")
+endif()
+set_source_files_properties(search_nanoflann.cpp PROPERTIES COMPILE_OPTIONS "${LMM_SEARCH_PEER_FLAGS}")
+
 find_package(benchmark CONFIG QUIET)
 if(NOT TARGET benchmark::benchmark)
   message(STATUS "Google Benchmark not found: the benchmarks are not built (install libbenchmark-dev)")
