@@ -79,16 +79,17 @@ struct SearchIndex::Impl {
   const std::uint8_t* block(std::uint32_t b) const noexcept { return data.data() + std::size_t(b) * block_bytes; }
 
   void distances(std::uint32_t b, const float* target, float* out16) const noexcept {
-    const std::uint8_t* p = block(b);
+    // Through void: every block starts at a multiple of its element size (data is 64-aligned).
+    const void* p = block(b);
     switch (storage) {
       case DType::F32:
-        kernels->block_distances_f32(reinterpret_cast<const float*>(p), dims, target, weight.data(), out16);
+        kernels->block_distances_f32(static_cast<const float*>(p), dims, target, weight.data(), out16);
         return;
       case DType::F16:
-        kernels->block_distances_f16(reinterpret_cast<const std::uint16_t*>(p), dims, target, weight.data(), out16);
+        kernels->block_distances_f16(static_cast<const std::uint16_t*>(p), dims, target, weight.data(), out16);
         return;
       case DType::I8:
-        kernels->block_distances_i8(reinterpret_cast<const std::int8_t*>(p), dims, target, weight.data(), out16);
+        kernels->block_distances_i8(static_cast<const std::int8_t*>(p), dims, target, weight.data(), out16);
         return;
       case DType::I4: break;
     }
