@@ -7,7 +7,7 @@
 
 namespace lmm::detail {
 
-Status matcher_weights(const Layout& x_layout, const std::string& model_name, Span<float> weights) {
+Status matcher_weights(const Layout& x_layout, const std::string& who, Span<float> weights) {
   if (weights.size() != x_layout.size)
     return Status(ErrorCode::InvalidArgument, "matcher_weights: needs " + std::to_string(x_layout.size) + " values");
   for (float& w : weights) w = 0.0f;
@@ -16,7 +16,7 @@ Status matcher_weights(const Layout& x_layout, const std::string& model_name, Sp
     for (const layouts::SegmentRule& r : layouts::kFeature)
       if (s.name == r.name) rule = &r;
     if (!rule)
-      return Status(ErrorCode::InvalidModel, model_name + ": feature segment '" + s.name +
+      return Status(ErrorCode::InvalidModel, who + ": feature segment '" + s.name +
                                                  "' has no matcher weight in schemas/layouts.json");
     for (std::uint32_t i = 0; i < s.size && s.offset + i < weights.size(); ++i) weights[s.offset + i] = rule->matcher_weight;
   }

@@ -9,7 +9,7 @@
 namespace lmm::detail {
 
 // weights[i] = the matcher weight of the x segment holding dimension i (weights has
-// x_layout.size values). InvalidModel naming a segment the table does not know.
-Status matcher_weights(const Layout& x_layout, const std::string& model_name, Span<float> weights);
+// x_layout.size values). InvalidModel, prefixed by `who`, naming a segment the table does not know.
+Status matcher_weights(const Layout& x_layout, const std::string& who, Span<float> weights);
 
 }  // namespace lmm::detail

@@ -17,7 +17,7 @@
 
 #include "format/model_access.h"
 #include "lmm/decompress.h"
-#include "lmm_layouts.h"
+#include "matching/matcher.h"
 #include "util/aligned.h"
 #include "util/half.h"
 
@@ -44,12 +44,6 @@ std::size_t element_bytes(DType storage) noexcept {
     case DType::I4: break;
   }
   return 0;
-}
-
-const layouts::SegmentRule* feature_rule(const std::string& name) noexcept {
-  for (const layouts::SegmentRule& r : layouts::kFeature)
-    if (name == r.name) return &r;
-  return nullptr;
 }
 
 }  // namespace
@@ -123,13 +117,10 @@ Status normalisation(const Model& model, const std::vector<float>& x, Impl& ix) 
     ix.mean[d] = static_cast<float>(mean[d]);
   }
   ix.inverse_scale.assign(dims, 0.0f);
+  std::vector<float> weights(dims);
+  if (Status st = detail::matcher_weights(model.x_layout(), "search", weights); !st) return st;
   std::vector<bool> covered(dims, false);
   for (const Segment& s : model.x_layout().segments) {
-    const layouts::SegmentRule* rule = feature_rule(s.name);
-    if (!rule)
-      return Status(ErrorCode::InvalidModel, "x segment '" + s.name +
-                                                 "' has no matcher weight in schemas/layouts.json: the search "
-                                                 "cannot normalise it");
     if (s.offset + s.size > dims || s.size == 0)
       return Status(ErrorCode::InvalidModel,
                     "x segment '" + s.name + "' lies outside the " + std::to_string(dims) + " features");
@@ -145,7 +136,7 @@ Status normalisation(const Model& model, const std::vector<float>& x, Impl& ix) 
         return Status(ErrorCode::InvalidModel,
                       "x segment '" + s.name + "' overlaps another at feature " + std::to_string(d));
       covered[d] = true;
-      ix.inverse_scale[d] = static_cast<float>(double(rule->matcher_weight) / std);
+      ix.inverse_scale[d] = static_cast<float>(double(weights[d]) / std);
     }
   }
   for (std::uint32_t d = 0; d < dims; ++d)
