@@ -56,7 +56,7 @@ bool make_crowd(const lmm::Model& model, lmm::CharacterMode mode, std::size_t co
   crowd->characters.reserve(count);
   for (std::size_t i = 0; i < count; ++i) {
     auto c = lmm::Character::create(model, crowd->index ? &*crowd->index : nullptr, s,
-                                    lmm::Vec3{float(i % 16) * 2.0f, 0.0f, float(i / 16) * 2.0f}, 0.1f * float(i));
+                                    lmm::Vec3{float(i % 16) * 2.0f, 0.0f, float(i >> 4) * 2.0f}, 0.1f * float(i));
     if (!c) {
       std::fprintf(stderr, "lmm_characters: %s\n", c.status().message().c_str());
       return false;
@@ -173,10 +173,11 @@ int main(int argc, char** argv) {
       if (batched && c.mode == lmm::CharacterMode::Basic) continue;  // basic has no networks to batch
       const double s = time_crowd(*m, c.mode, count, frames, batched);
       if (s < 0) return 1;
-      std::printf("%s{\"case\": \"%s\", \"batched\": %s, \"kernel_path\": \"%s\", \"seconds\": %.6f, "
-                  "\"crowd_fps\": %.3f, \"us_per_character_frame\": %.4f}",
-                  first ? "" : ", ", c.name, batched ? "true" : "false", lmm::kernel_path_name(m->kernel_path()), s,
-                  double(frames) / s, s * 1e6 / double(frames * count));
+      std::printf(
+          "%s{\"case\": \"%s\", \"batched\": %s, \"kernel_path\": \"%s\", \"seconds\": %.6f, "
+          "\"crowd_fps\": %.3f, \"us_per_character_frame\": %.4f}",
+          first ? "" : ", ", c.name, batched ? "true" : "false", lmm::kernel_path_name(m->kernel_path()), s,
+          double(frames) / s, s * 1e6 / double(frames * count));
       first = false;
       std::fflush(stdout);
     }
@@ -193,10 +194,11 @@ int main(int argc, char** argv) {
         return 1;
       }
       auto m = lmm::Model::load_file(p);
-      std::printf("%s{\"mode\": \"%s\", \"file\": \"%s\", \"frames\": %u, \"file_bytes\": %zu, "
-                  "\"peak_rss_bytes\": %.0f}",
-                  first ? "" : ", ", mode, p.c_str(), m ? m->database().frames : 0u, m ? m->file_bytes() : 0,
-                  double(peak - empty) * 1024.0);
+      std::printf(
+          "%s{\"mode\": \"%s\", \"file\": \"%s\", \"frames\": %u, \"file_bytes\": %zu, "
+          "\"peak_rss_bytes\": %.0f}",
+          first ? "" : ", ", mode, p.c_str(), m ? m->database().frames : 0u, m ? m->file_bytes() : 0,
+          double(peak - empty) * 1024.0);
       first = false;
     }
   }

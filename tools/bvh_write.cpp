@@ -73,5 +73,4 @@ void BvhWriter::frame(const Pose& pose) const {
   std::fprintf(f, "\n");
 }
 
-
 }  // namespace lmm::tools

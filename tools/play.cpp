@@ -119,7 +119,9 @@ bool load_script(const std::string& path, Script* script, std::string* error) {
         if (v.kind != JsonValue::Kind::Bool) return fail(where + "\"run\" must be true or false");
         key.pad.run = v.boolean;
       } else {
-        return fail(where + "unknown member \"" + name + "\" (expected t, stick, run, face)");
+        std::string what = where;
+        what += "unknown member \"" + name + "\" (expected t, stick, run, face)";
+        return fail(what);
       }
     }
     if (!have_t || !have_stick) return fail(where + "needs \"t\" and \"stick\"");
@@ -453,7 +455,8 @@ int command_play(const std::vector<std::string>& args) {
   std::printf("  tick: p50 %.2f us, p99 %.2f us; %zu searches, %.2f transitions/s\n", percentile(tick_us, 50),
               percentile(tick_us, 99), searches, double(transitions) / seconds);
   std::printf("  trajectory error: mean %.1f cm, max %.1f cm; facing: mean %.1f deg; foot sliding %.2f cm/s\n",
-              mean_of(trajectory), trajectory.empty() ? 0.0 : double(*std::max_element(trajectory.begin(), trajectory.end())),
+              mean_of(trajectory),
+              trajectory.empty() ? 0.0 : double(*std::max_element(trajectory.begin(), trajectory.end())),
               mean_of(facing), mean_of(slide));
   if (!distance.empty()) std::printf("  pose beside %s: mean %.2f cm\n", o.beside.c_str(), mean_of(distance));
 

@@ -36,7 +36,7 @@ struct SearchKernelsSimd {
         acc[r] = acc[r] + w * (diff * diff);
       }
     }
-    for (std::uint32_t r = 0; r < R; ++r) acc[r].store_unaligned(out16 + r * W);
+    for (std::uint32_t r = 0; r < R; ++r) acc[r].store_unaligned(out16 + std::size_t(r) * W);
   }
 
   struct LoadF32 {
@@ -76,12 +76,13 @@ struct SearchKernelsSimd {
       const float* hi = lo + kSearchLanes;
       const B t(target[d]), w(weight[d]);
       for (std::uint32_t r = 0; r < R; ++r) {
-        const B below = B::load_unaligned(lo + r * W) - t, above = t - B::load_unaligned(hi + r * W);
+        const B below = B::load_unaligned(lo + std::size_t(r) * W) - t,
+                above = t - B::load_unaligned(hi + std::size_t(r) * W);
         const B gap = xsimd::max(xsimd::max(below, above), B(0.0f));
         acc[r] = acc[r] + w * (gap * gap);
       }
     }
-    for (std::uint32_t r = 0; r < R; ++r) acc[r].store_unaligned(out16 + r * W);
+    for (std::uint32_t r = 0; r < R; ++r) acc[r].store_unaligned(out16 + std::size_t(r) * W);
   }
 };
 

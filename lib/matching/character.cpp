@@ -112,7 +112,8 @@ Result<Character> Character::create(const Model& model, const SearchIndex* index
   } else {
     if (!model.network(NetworkRole::Decompressor)) return missing("decompressor", mode);
     if (!model.network(NetworkRole::Stepper)) return missing("stepper", mode);
-    const fb::Network* projector = detail::ModelAccess::impl(model).network_by_role[static_cast<int>(NetworkRole::Projector)];
+    const fb::Network* projector =
+        detail::ModelAccess::impl(model).network_by_role[static_cast<int>(NetworkRole::Projector)];
     if (!projector) return missing("projector", mode);
     c.x_.assign(model.feature_size(), 0.0f);
     c.z_.assign(model.latent_size(), 0.0f);
@@ -186,8 +187,9 @@ Status CharacterAccess::tick(Span<Character* const> cs, Span<const PadInput> pad
     c.stats_ = TickStats{};
     c.desire_ = desired(pads[i], c.simulation_, c.settings_.controller);
     simulate(c.simulation_, c.desire_, c.settings_.controller, dt);
-    const bool changed = distance(c.desire_.velocity, c.desire_at_search_.velocity) > c.settings_.force_search_velocity ||
-                         angle_between(c.desire_.rotation, c.desire_at_search_.rotation) > c.settings_.force_search_facing;
+    const bool changed =
+        distance(c.desire_.velocity, c.desire_at_search_.velocity) > c.settings_.force_search_velocity ||
+        angle_between(c.desire_.rotation, c.desire_at_search_.rotation) > c.settings_.force_search_facing;
     c.stats_.searched = c.must_search_ || changed || c.frames_since_search_ + 1 >= c.settings_.search_interval;
     if (c.stats_.searched) scratch.rows_[searching++] = std::uint32_t(i);
   }

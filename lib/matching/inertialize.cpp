@@ -56,7 +56,8 @@ Status Inertializer::transition(const Pose& src, const Pose& dst) {
     // What is shown now (source + its offset) minus what the new animation shows.
     const Quat shown = quat_mul(quat_from_rotation_vector(rotation_[j]), src.local_rotations[j]);
     rotation_[j] = quat_to_rotation_vector(quat_mul(shown, quat_conjugate(dst.local_rotations[j])));
-    angular_velocity_[j] = sub(add(angular_velocity_[j], src.local_angular_velocities[j]), dst.local_angular_velocities[j]);
+    angular_velocity_[j] =
+        sub(add(angular_velocity_[j], src.local_angular_velocities[j]), dst.local_angular_velocities[j]);
     position_[j] = sub(add(position_[j], src.local_positions[j]), dst.local_positions[j]);
     velocity_[j] = sub(add(velocity_[j], src.local_velocities[j]), dst.local_velocities[j]);
   }

@@ -16,9 +16,10 @@ Status matcher_weights(const Layout& x_layout, const std::string& who, Span<floa
     for (const layouts::SegmentRule& r : layouts::kFeature)
       if (s.name == r.name) rule = &r;
     if (!rule)
-      return Status(ErrorCode::InvalidModel, who + ": feature segment '" + s.name +
-                                                 "' has no matcher weight in schemas/layouts.json");
-    for (std::uint32_t i = 0; i < s.size && s.offset + i < weights.size(); ++i) weights[s.offset + i] = rule->matcher_weight;
+      return Status(ErrorCode::InvalidModel,
+                    who + ": feature segment '" + s.name + "' has no matcher weight in schemas/layouts.json");
+    for (std::uint32_t i = 0; i < s.size && s.offset + i < weights.size(); ++i)
+      weights[s.offset + i] = rule->matcher_weight;
   }
   return Status::success();
 }

@@ -236,8 +236,8 @@ void boxes(Impl& ix) {
   const float inf = std::numeric_limits<float>::infinity();
   auto reset = [&](std::vector<float>& groups, std::uint32_t count) {
     const std::uint32_t n = (count + kLanes - 1) / kLanes;
-    groups.resize(std::size_t(n) * dims * 2 * kLanes);
-    for (std::size_t i = 0; i < groups.size(); i += 2 * kLanes) {
+    groups.resize(std::size_t(n) * dims * 2 * std::size_t(kLanes));
+    for (std::size_t i = 0; i < groups.size(); i += 2 * std::size_t(kLanes)) {
       std::fill_n(groups.begin() + static_cast<std::ptrdiff_t>(i), kLanes, inf);
       std::fill_n(groups.begin() + static_cast<std::ptrdiff_t>(i + kLanes), kLanes, -inf);
     }

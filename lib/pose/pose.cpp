@@ -75,7 +75,6 @@ Vec3 normalised(const Vec3& v) noexcept {
   return Vec3{v.x / n, v.y / n, v.z / n};
 }
 
-
 // Rotation matrix (columns c0 c1 c2) to quaternion, branching on the largest diagonal term.
 Quat quat_from_columns(const Vec3& c0, const Vec3& c1, const Vec3& c2) noexcept {
   const float m00 = c0.x, m10 = c0.y, m20 = c0.z;

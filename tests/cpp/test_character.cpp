@@ -174,6 +174,7 @@ TEST(Character, BatchedTicksEqualSingleTicksAndAreDeterministic) {
   }
   TickScratch many(*m, kCharacters), one(*m, 1);
   std::vector<Character*> ptrs;
+  ptrs.reserve(batched.size());
   for (Character& c : batched) ptrs.push_back(&c);
   std::vector<PadInput> pads(kCharacters);
   for (int f = 0; f < 90; ++f) {
@@ -252,8 +253,7 @@ TEST(Character, BadUse) {
   TickScratch two(b.model, 2);
   EXPECT_EQ(tick_characters(mixed, pads, kDt, two).code(), ErrorCode::InvalidArgument) << "two models";
   std::vector<Character*> both{&*basic_c, &*basic_c};
-  EXPECT_EQ(tick_characters(both, Span<const PadInput>(pads.data(), 1), kDt, two).code(),
-            ErrorCode::InvalidArgument)
+  EXPECT_EQ(tick_characters(both, Span<const PadInput>(pads.data(), 1), kDt, two).code(), ErrorCode::InvalidArgument)
       << "one pad for two";
   EXPECT_EQ(tick_characters(both, pads, kDt, mine).code(), ErrorCode::InvalidArgument) << "scratch for one";
 }

@@ -145,7 +145,9 @@ Pose random_pose(std::mt19937& rng, std::size_t joints) {
   return p;
 }
 
-float rotation_gap(const Quat& a, const Quat& b) { return len(quat_to_rotation_vector(quat_mul(a, quat_conjugate(b)))); }
+float rotation_gap(const Quat& a, const Quat& b) {
+  return len(quat_to_rotation_vector(quat_mul(a, quat_conjugate(b))));
+}
 
 TEST(Inertialization, ThePoseIsContinuousAcrossATransitionAndSettlesOnTheNewOne) {
   std::mt19937 rng(5);
@@ -155,7 +157,8 @@ TEST(Inertialization, ThePoseIsContinuousAcrossATransitionAndSettlesOnTheNewOne)
   const Pose a = random_pose(rng, kJoints), b = random_pose(rng, kJoints), c = random_pose(rng, kJoints);
   Pose shown(kJoints);
   ASSERT_TRUE(in.update(a, kHalfLife, kDt, shown).ok());
-  for (std::size_t j = 1; j < kJoints; ++j) EXPECT_LT(rotation_gap(shown.local_rotations[j], a.local_rotations[j]), 1e-6f);
+  for (std::size_t j = 1; j < kJoints; ++j)
+    EXPECT_LT(rotation_gap(shown.local_rotations[j], a.local_rotations[j]), 1e-6f);
   // a -> b, then at once b -> c: what is shown continues what was shown (an instant later).
   ASSERT_TRUE(in.transition(a, b).ok());
   Pose first(kJoints);

@@ -411,7 +411,8 @@ TEST(Search, TiesGoToTheLowestFrameAndEqualCostKeepsTheCurrentFrame) {
   tools::ModelSpec spec = search_spec(19);
   const std::uint32_t dims = spec.x_size;
   std::vector<float>& x = spec.db_x->f32;
-  for (std::uint32_t f : {2100u, 400u}) std::copy_n(x.begin() + 1800 * dims, dims, x.begin() + std::size_t(f) * dims);
+  for (std::uint32_t f : {2100u, 400u})
+    std::copy_n(x.begin() + std::ptrdiff_t(1800) * dims, dims, x.begin() + std::size_t(f) * dims);
   auto m = test::load_spec(spec);
   ASSERT_TRUE(m.ok());
   for (DType storage : kStorages) {
@@ -496,6 +497,7 @@ TEST(Search, SearchDoesNotAllocateAndRunsOnManyThreads) {
       }
     }
     EXPECT_EQ(lmm_test_allocations(), before) << dtype_name(storage);
+    want.reserve(queries.size());
     for (const auto& q : queries) want.push_back(run_search(*ix, q, SearchMethod::BoundingBoxes, 500));
     bool same[2] = {true, true};
     auto worker = [&](int t) {
