@@ -15,7 +15,8 @@ usage: ./run demo [--data DIR] [--out DIR] [--iterations N] [--long] [--no-bench
   --no-bench      skip the benchmark suite at the end
   --reuse         keep an existing database and fit in --out instead of recomputing them
   --full          also train the Stepper and the Projector after the fit, store them in model.lmm
-                  and model_int8.lmm, and print their evaluate-full summary (evaluate_full_*.json)
+                  and model_int8.lmm, print their evaluate-full summary (evaluate_full_*.json), and
+                  play the pad scripts in basic and learned mode (play/: BVH, stats, play.png)
   --full-iterations N
                   their training iterations (default: the fit's --iterations)
 USAGE
@@ -116,6 +117,11 @@ for r in e["projector"]:
           f"(nearest {r['nearest_distance']:.3f})")
 PYEOF
   done
+fi
+if [ "$FULL" = 1 ]; then
+  step "full: lmm play, the pad scripts of tools/scripts/ in basic and learned mode (BVH, stats, play.png)"
+  "$PY" "$ROOT_DIR/bench/play.py" --lmm "$LMM_BIN" --raw "$OUT/raw.lmm" --model "$OUT/model.lmm" \
+    --int8 "$OUT/model_int8.lmm" --out "$OUT/play" | sed -n '/^| script/,/^$/p'
 fi
 step "6/6 a reconstructed clip as BVH"
 "$LMM_BIN" decompress "$OUT/model.lmm" --clip 0 --out "$OUT/clip0_reconstructed.bvh"

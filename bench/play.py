@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 import json
 import platform
+import shutil
 import subprocess
 import sys
 import time
@@ -136,7 +137,7 @@ def main(argv=None) -> int:
     p.add_argument("--count", type=int, default=256, help="characters in the crowd (default 256)")
     p.add_argument("--memory-raw", nargs="*", default=[], help="raw.lmm files to measure basic memory on")
     p.add_argument("--memory-model", nargs="*", default=[], help="model files to measure learned memory on")
-    p.add_argument("--results", help="also write the table here (bench/results/play.md)")
+    p.add_argument("--results", help="also copy play.md, play.png and the summaries into this folder (bench/results)")
     args = p.parse_args(argv)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -171,7 +172,11 @@ def main(argv=None) -> int:
     (out / "play.md").write_text(text)
     (out / "play.json").write_text(json.dumps(rows, indent=1))
     if args.results:
-        Path(args.results).write_text(text)
+        res = Path(args.results)
+        res.mkdir(parents=True, exist_ok=True)
+        for name in ("play.md", "play.json", "play.png", "crowd.json"):
+            if (out / name).exists():
+                shutil.copyfile(out / name, res / name)
     print(text)
     log(f"play: {len(rows)} runs in {time.time() - t0:.0f} s; outputs in {out} (play.md, play.png, *.bvh, *.json)")
     return 0
