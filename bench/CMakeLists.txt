@@ -57,5 +57,5 @@ target_link_libraries(lmm_memory PRIVATE lmm::lmm lmm_measure)
 lmm_warnings(lmm_memory)
 
 add_executable(lmm_characters characters.cpp)
-target_link_libraries(lmm_characters PRIVATE lmm::lmm)
+target_link_libraries(lmm_characters PRIVATE lmm::lmm lmm_measure)
 lmm_warnings(lmm_characters)

@@ -17,6 +17,7 @@
 
 #include "child.h"
 #include "lmm/lmm.h"
+#include "measure.h"
 
 namespace {
 
@@ -55,6 +56,7 @@ bool make_crowd(const lmm::Model& model, lmm::CharacterMode mode, std::size_t co
   s.mode = mode;
   crowd->characters.reserve(count);
   for (std::size_t i = 0; i < count; ++i) {
+    s.search_phase = std::uint32_t(i % s.search_interval);  // the crowd's searches spread over the frames
     auto c = lmm::Character::create(model, crowd->index ? &*crowd->index : nullptr, s,
                                     lmm::Vec3{float(i % 16) * 2.0f, 0.0f, float(i >> 4) * 2.0f}, 0.1f * float(i));
     if (!c) {
@@ -67,27 +69,31 @@ bool make_crowd(const lmm::Model& model, lmm::CharacterMode mode, std::size_t co
   return true;
 }
 
-// Seconds for `frames` frames of the crowd (after a second of warm-up), ticked together or one by one.
-double time_crowd(const lmm::Model& model, lmm::CharacterMode mode, std::size_t count, std::size_t frames,
-                  bool batched) {
+// Seconds of each of `frames` frames of the crowd (after a second of warm-up), ticked together or
+// one by one; empty on failure.
+std::vector<double> time_crowd(const lmm::Model& model, lmm::CharacterMode mode, std::size_t count,
+                               std::size_t frames, bool batched) {
   Crowd crowd;
-  if (!make_crowd(model, mode, count, &crowd)) return -1.0;
+  std::vector<double> seconds;
+  if (!make_crowd(model, mode, count, &crowd)) return seconds;
   lmm::TickScratch many(model, count), one(model, 1);
   std::vector<lmm::PadInput> pads(count);
-  double seconds = 0.0;
+  seconds.reserve(frames);
   for (std::size_t f = 0; f < frames + 60; ++f) {
     for (std::size_t i = 0; i < count; ++i) pads[i] = wander(i, f);
     const Clock::time_point start = Clock::now();
+    bool ok = true;
     if (batched) {
-      if (!lmm::tick_characters(crowd.pointers, pads, kDt, many)) return -1.0;
+      ok = bool(lmm::tick_characters(crowd.pointers, pads, kDt, many));
     } else {
-      for (std::size_t i = 0; i < count; ++i)
-        if (!crowd.characters[i].tick(pads[i], kDt, one)) return -1.0;
+      for (std::size_t i = 0; i < count && ok; ++i) ok = bool(crowd.characters[i].tick(pads[i], kDt, one));
     }
-    if (f >= 60) seconds += std::chrono::duration<double>(Clock::now() - start).count();
+    if (!ok) return {};
+    if (f >= 60) seconds.push_back(std::chrono::duration<double>(Clock::now() - start).count());
   }
   return seconds;
 }
+
 
 // The child: load, (index,) one character, two seconds of ticks; print the peak resident KiB.
 int child(const std::string& mode, const std::string& path) {
@@ -171,13 +177,22 @@ int main(int argc, char** argv) {
     }
     for (bool batched : {false, true}) {
       if (batched && c.mode == lmm::CharacterMode::Basic) continue;  // basic has no networks to batch
-      const double s = time_crowd(*m, c.mode, count, frames, batched);
-      if (s < 0) return 1;
+      const std::vector<double> t = time_crowd(*m, c.mode, count, frames, batched);
+      if (t.empty()) return 1;
+      double s = 0.0;
+      std::vector<float> per_character;  // us per character in each crowd frame
+      per_character.reserve(t.size());
+      for (double x : t) {
+        s += x;
+        per_character.push_back(float(x * 1e6 / double(count)));
+      }
       std::printf(
           "%s{\"case\": \"%s\", \"batched\": %s, \"kernel_path\": \"%s\", \"seconds\": %.6f, "
-          "\"crowd_fps\": %.3f, \"us_per_character_frame\": %.4f}",
+          "\"crowd_fps\": %.3f, \"us_per_character_frame\": %.4f, \"p50_us_per_character_frame\": %.4f, "
+          "\"p99_us_per_character_frame\": %.4f}",
           first ? "" : ", ", c.name, batched ? "true" : "false", lmm::kernel_path_name(m->kernel_path()), s,
-          double(frames) / s, s * 1e6 / double(frames * count));
+          double(frames) / s, s * 1e6 / double(frames * count), lmm::tools::percentile(per_character, 50),
+          lmm::tools::percentile(per_character, 99));
       first = false;
       std::fflush(stdout);
     }

@@ -35,6 +35,10 @@ struct CharacterSettings {
   CharacterMode mode = CharacterMode::Basic;
   // Frames between searches (basic) or projections (learned): the reference's 0.1 s at 60 Hz.
   std::uint32_t search_interval = 10;
+  // Frames the timer starts ahead after the first search (taken modulo search_interval): give a
+  // crowd's characters different phases and their searches spread over the frames instead of
+  // all landing on every tenth.
+  std::uint32_t search_phase = 0;
   // A search also runs as soon as the desired velocity moves this far (m/s) or the desired
   // facing this far (radians) from what they were at the last search.
   float force_search_velocity = 0.5f;

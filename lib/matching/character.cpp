@@ -93,6 +93,8 @@ std::size_t TickScratch::bytes() const noexcept {
 Result<Character> Character::create(const Model& model, const SearchIndex* index, const CharacterSettings& settings,
                                     const Vec3& position, float heading) {
   const CharacterMode mode = settings.mode;
+  if (settings.search_interval == 0)
+    return Status(ErrorCode::InvalidArgument, "character: search_interval must be at least 1 frame");
   if (!(settings.inertialization_halflife > 0.0f) || !std::isfinite(position.x) || !std::isfinite(position.y) ||
       !std::isfinite(position.z) || !std::isfinite(heading))
     return Status(ErrorCode::InvalidArgument,
@@ -246,7 +248,8 @@ Status CharacterAccess::tick(Span<Character* const> cs, Span<const PadInput> pad
   }
   for (std::size_t r = 0; r < searching; ++r) {
     Character& c = *cs[scratch.rows_[r]];
-    c.frames_since_search_ = 0;
+    c.frames_since_search_ =
+        c.posed_ ? 0 : c.settings_.search_phase % c.settings_.search_interval;
     c.desire_at_search_ = c.desire_;
   }
   for (Character* c : cs)
