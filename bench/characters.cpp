@@ -71,8 +71,8 @@ bool make_crowd(const lmm::Model& model, lmm::CharacterMode mode, std::size_t co
 
 // Seconds of each of `frames` frames of the crowd (after a second of warm-up), ticked together or
 // one by one; empty on failure.
-std::vector<double> time_crowd(const lmm::Model& model, lmm::CharacterMode mode, std::size_t count,
-                               std::size_t frames, bool batched) {
+std::vector<double> time_crowd(const lmm::Model& model, lmm::CharacterMode mode, std::size_t count, std::size_t frames,
+                               bool batched) {
   Crowd crowd;
   std::vector<double> seconds;
   if (!make_crowd(model, mode, count, &crowd)) return seconds;
@@ -93,7 +93,6 @@ std::vector<double> time_crowd(const lmm::Model& model, lmm::CharacterMode mode,
   }
   return seconds;
 }
-
 
 // The child: load, (index,) one character, two seconds of ticks; print the peak resident KiB.
 int child(const std::string& mode, const std::string& path) {

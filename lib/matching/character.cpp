@@ -248,8 +248,7 @@ Status CharacterAccess::tick(Span<Character* const> cs, Span<const PadInput> pad
   }
   for (std::size_t r = 0; r < searching; ++r) {
     Character& c = *cs[scratch.rows_[r]];
-    c.frames_since_search_ =
-        c.posed_ ? 0 : c.settings_.search_phase % c.settings_.search_interval;
+    c.frames_since_search_ = c.posed_ ? 0 : c.settings_.search_phase % c.settings_.search_interval;
     c.desire_at_search_ = c.desire_;
   }
   for (Character* c : cs)
