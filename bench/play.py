@@ -103,12 +103,13 @@ def table(rows: list) -> list:
 
 def crowd_tables(c: dict) -> list:
     lines = [f"### {c['count']} characters in one process, one core ({c['frames']} frames after a second's warm-up)",
-             "", "| case | network calls | kernel path | crowd frames/s | us per character per frame |",
+             "", "| case | network calls | kernel path | crowd frames/s | us per character per frame: mean / p50 / p99 |",
              "|---|---|---|---:|---:|"]
     for r in c["crowd"]:
         calls = "batched (one per network)" if r["batched"] else "one character at a time"
         lines.append(f"| {r['case']} | {calls} | {r['kernel_path']} | {r['crowd_fps']:.1f} | "
-                     f"{r['us_per_character_frame']:.2f} |")
+                     f"{r['us_per_character_frame']:.2f} / {r['p50_us_per_character_frame']:.2f} / "
+                     f"{r['p99_us_per_character_frame']:.2f} |")
     if c["memory"]:
         lines += ["", "### Peak resident memory of a process serving one character (above an empty process)", "",
                   "| mode | file | database frames | file bytes | peak RSS (MiB) |", "|---|---|---:|---:|---:|"]
