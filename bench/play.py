@@ -88,7 +88,7 @@ def picture(rows: list, out: Path) -> Path | None:
 def table(rows: list) -> list:
     lines = ["| script | mode | tick p50 (us) | tick p99 (us) | search/project p99 (us) | transitions/s | "
              "trajectory error mean / max (cm) | facing error mean (deg) | velocity error mean (m/s) | "
-             "foot sliding (cm/s) | pose vs basic mean (cm) | memory besides the character (bytes) |",
+             "foot sliding mean / p50 (cm/s) | pose vs basic mean (cm) | memory besides the character (bytes) |",
              "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for r in rows:
         pose = f"{r['pose_distance_cm']['mean']:.1f}" if "pose_distance_cm" in r else "-"
@@ -97,7 +97,8 @@ def table(rows: list) -> list:
             f"{r['search_us']['p99']:.1f} | {r['transitions_per_second']:.2f} | "
             f"{r['trajectory_error_cm']['mean']:.1f} / {r['trajectory_error_cm']['max']:.1f} | "
             f"{r['facing_error_deg']['mean']:.1f} | {r['velocity_error_mps']['mean']:.2f} | "
-            f"{r['foot_sliding_cmps']['mean']:.2f} | {pose} | {r['shared_bytes']:,.0f} |")
+            f"{r['foot_sliding_cmps']['mean']:.1f} / {r['foot_sliding_cmps']['p50']:.1f} | {pose} | "
+            f"{r['shared_bytes']:,.0f} |")
     return lines
 
 

@@ -83,7 +83,8 @@ class Character {
  public:
   // A character standing at `position` (world, y up) facing `heading` radians about +y (0: +z),
   // playing database frame 0 (basic) or the projection of its standing query (learned). The
-  // model must outlive the character; `index` (basic only) must be built from `model`.
+  // model must outlive the character and stay where it is (it is held by address); `index`
+  // (basic only) must be built from `model`, and the same holds for it.
   // MissingData when the model lacks what the mode needs.
   static Result<Character> create(const Model& model, const SearchIndex* index, const CharacterSettings& settings,
                                   const Vec3& position = {}, float heading = 0.0f);
