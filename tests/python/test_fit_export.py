@@ -75,6 +75,25 @@ def test_export_round_trip_through_the_runtime(exported, run_lmm):
     assert raw["database"]["y"]["present"] and not raw["networks"]
 
 
+def test_raw_only_and_networks_only_exports(exported, tmp_path, run_lmm, capsys):
+    """raw.lmm from the database alone (basic motion matching needs no fit), and model.lmm with
+    the networks and no per-frame data (learned motion matching needs no database)."""
+    from lmm_train.cli import main
+    assert main(["export", str(exported / "db.npz"), "--raw-only", "--out", str(tmp_path / "basic")]) == 0
+    assert not (tmp_path / "basic" / "model.lmm").exists()
+    assert (tmp_path / "basic" / "raw.lmm").read_bytes() != b""
+    raw = json.loads(run_lmm("info", "--json", tmp_path / "basic" / "raw.lmm").stdout)
+    want = json.loads(run_lmm("info", "--json", exported / "raw.lmm").stdout)
+    assert raw["database"] == want["database"] and not raw["networks"]
+    assert main(["export", str(exported / "db.npz"), str(exported / "fit"), "--networks-only", "--no-raw",
+                 "--out", str(tmp_path / "learned")]) == 0
+    nets = json.loads(run_lmm("info", "--json", tmp_path / "learned" / "model.lmm").stdout)
+    assert not nets["database"]["present"] and [n["role"] for n in nets["networks"]] == ["decompressor"]
+    assert (tmp_path / "learned" / "model.lmm").stat().st_size < (exported / "model.lmm").stat().st_size
+    assert main(["export", str(exported / "db.npz"), "--out", str(tmp_path / "x")]) != 0
+    assert "give the fit folder (or --raw-only" in capsys.readouterr().err
+
+
 def test_evaluate_json_and_cpp_compare_agree(exported, run_lmm):
     r = subprocess.run([sys.executable, "-m", "lmm_train", "evaluate", str(exported / "model.lmm"),
                         str(exported / "raw.lmm"), "--json"], capture_output=True, text=True, check=True)
