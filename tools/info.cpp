@@ -86,6 +86,8 @@ std::string info_json(const Model& m) {
   }
   j.end_array();
   j.value("parameter_bytes", total);
+  j.value("basic_motion_matching", bool(check_character_model(m, CharacterMode::Basic)));
+  j.value("learned_motion_matching", bool(check_character_model(m, CharacterMode::Learned)));
   const DatabaseInfo& d = m.database();
   j.begin_object("database").value("present", d.present);
   if (d.present) {
@@ -124,6 +126,10 @@ void print_info_text(const Model& m) {
     total += n.parameter_bytes;
   }
   std::printf("parameters: %zu bytes\n", total);
+  for (CharacterMode mode : {CharacterMode::Basic, CharacterMode::Learned}) {
+    const Status st = check_character_model(m, mode);
+    std::printf("%s motion matching: %s\n", character_mode_name(mode), st ? "yes" : ("no: " + st.message()).c_str());
+  }
   const DatabaseInfo& d = m.database();
   if (!d.present) {
     std::printf("database: none\n");

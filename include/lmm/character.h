@@ -31,6 +31,10 @@ enum class CharacterMode { Basic, Learned };
 // "basic", "learned".
 const char* character_mode_name(CharacterMode mode) noexcept;
 
+// Whether `model` holds what `mode` needs (basic: database x and y; learned: decompressor,
+// stepper and projector); MissingData saying what is missing otherwise.
+Status check_character_model(const Model& model, CharacterMode mode);
+
 struct CharacterSettings {
   CharacterMode mode = CharacterMode::Basic;
   // Frames between searches (basic) or projections (learned): the reference's 0.1 s at 60 Hz.

@@ -65,11 +65,23 @@ std::uint32_t clip_end(const DatabaseInfo& db, std::int64_t frame) noexcept {
 }
 
 Status missing(const char* what, CharacterMode mode) {
-  return Status(ErrorCode::MissingData, std::string("character: the model has no ") + what + ", which " +
+  return Status(ErrorCode::MissingData, std::string("the model has no ") + what + ", which " +
                                             character_mode_name(mode) + " mode needs");
 }
 
 }  // namespace
+
+Status check_character_model(const Model& model, CharacterMode mode) {
+  if (mode == CharacterMode::Basic) {
+    if (!model.database().x.present) return missing("database features x", mode);
+    if (!model.database().y.present) return missing("database poses y (a raw.lmm)", mode);
+    return Status::success();
+  }
+  if (!model.network(NetworkRole::Decompressor)) return missing("decompressor", mode);
+  if (!model.network(NetworkRole::Stepper)) return missing("stepper", mode);
+  if (!model.network(NetworkRole::Projector)) return missing("projector", mode);
+  return Status::success();
+}
 
 TickScratch::TickScratch(const Model& model, std::size_t max_characters)
     : model_(&model),
@@ -103,20 +115,17 @@ Result<Character> Character::create(const Model& model, const SearchIndex* index
   Character c;
   c.model_ = &model;
   c.settings_ = settings;
+  if (Status st = check_character_model(model, mode); !st)
+    return Status(st.code(), "character: " + st.message());
   if (mode == CharacterMode::Basic) {
-    if (!model.database().x.present) return missing("database features x", mode);
-    if (!model.database().y.present) return missing("database poses y (a raw.lmm)", mode);
     if (!index) return Status(ErrorCode::InvalidArgument, "character: basic mode needs a SearchIndex of the model");
     if (index->frames() != model.database().frames || index->feature_size() != model.feature_size())
       return Status(ErrorCode::InvalidArgument, "character: the SearchIndex was built from another database");
     c.index_ = index;
     c.y_.resize(model.pose_size());
   } else {
-    if (!model.network(NetworkRole::Decompressor)) return missing("decompressor", mode);
-    if (!model.network(NetworkRole::Stepper)) return missing("stepper", mode);
     const fb::Network* projector =
         detail::ModelAccess::impl(model).network_by_role[static_cast<int>(NetworkRole::Projector)];
-    if (!projector) return missing("projector", mode);
     c.x_.assign(model.feature_size(), 0.0f);
     c.z_.assign(model.latent_size(), 0.0f);
     // The projector's input normalisation is the database's per-segment deviation: with the

@@ -130,3 +130,12 @@ def test_beside_reports_the_pose_distance(models, tmp_path, run_lmm):
             "--stats", tmp_path / "s.json")
     s = json.loads((tmp_path / "s.json").read_text())
     assert s["pose_distance_cm"]["count"] == s["frames"] and s["pose_distance_cm"]["mean"] > 0
+
+
+def test_info_says_which_modes_a_file_serves(models, run_lmm):
+    raw, learned = models
+    r = json.loads(run_lmm("info", "--json", raw).stdout)
+    assert r["basic_motion_matching"] and not r["learned_motion_matching"]
+    m = json.loads(run_lmm("info", "--json", learned).stdout)
+    assert m["learned_motion_matching"] and not m["basic_motion_matching"]
+    assert "basic motion matching: no: the model has no database poses y" in run_lmm("info", learned).stdout
