@@ -104,8 +104,8 @@ def table(rows: list) -> list:
 
 def crowd_tables(c: dict) -> list:
     lines = [f"### {c['count']} characters in one process, one core ({c['frames']} frames after a second's warm-up)",
-             "", "| case | network calls | kernel path | crowd frames/s | "
-             "us per character per frame: mean / p50 / p99 |", "|---|---|---|---:|---:|"]
+             "", "| case | network calls | kernel path | crowd frames/s | us per character per frame: mean / p50 / p99 |",
+             "|---|---|---|---:|---:|"]
     for r in c["crowd"]:
         calls = "batched (one per network)" if r["batched"] else "one character at a time"
         lines.append(f"| {r['case']} | {calls} | {r['kernel_path']} | {r['crowd_fps']:.1f} | "

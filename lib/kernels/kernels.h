@@ -23,20 +23,18 @@ using DenseI8SingleFn = void (*)(const PackedDenseI8& layer, const float* in, fl
 using DenseI8BatchFn = void (*)(const PackedDenseI8& layer, const float* in, std::size_t in_stride, float* out,
                                 std::size_t out_stride, std::size_t rows, std::uint8_t* quantised);
 
-// The matching search's distances (lmm/search.h): the 16 frames of each of `count` consecutive
-// blocks of stored features, dimension-major (block k at blocks + k * dims * 16, its values at
-// [d * 16 + lane]), to `target`: per lane, acc = 0, then for d in order diff = v - target[d];
-// acc = acc + weight[d] * (diff * diff); out[k * 16 + lane] = acc. The same operations in the
-// same order on every path (no fused multiply-add), so the distances are bit-identical on all of
-// them; several blocks per call let a path interleave independent sums. f16 blocks hold IEEE half
-// bits, i8 blocks signed bytes.
+// The matching search's distances (lmm/search.h): the 16 frames of one block of stored features,
+// dimension-major (block[d * 16 + lane]), to `target`: per lane, acc = 0, then for d in order
+// diff = v - target[d]; acc = acc + weight[d] * (diff * diff); out16[lane] = acc. The same
+// operations in the same order on every path (no fused multiply-add), so the distances are
+// bit-identical on all of them. f16 blocks hold IEEE half bits, i8 blocks signed bytes.
 constexpr std::uint32_t kSearchLanes = 16;
-using BlockDistancesF32Fn = void (*)(const float* blocks, std::uint32_t count, std::uint32_t dims, const float* target,
-                                     const float* weight, float* out);
-using BlockDistancesF16Fn = void (*)(const std::uint16_t* blocks, std::uint32_t count, std::uint32_t dims,
-                                     const float* target, const float* weight, float* out);
-using BlockDistancesI8Fn = void (*)(const std::int8_t* blocks, std::uint32_t count, std::uint32_t dims,
-                                    const float* target, const float* weight, float* out);
+using BlockDistancesF32Fn = void (*)(const float* block, std::uint32_t dims, const float* target, const float* weight,
+                                     float* out16);
+using BlockDistancesF16Fn = void (*)(const std::uint16_t* block, std::uint32_t dims, const float* target,
+                                     const float* weight, float* out16);
+using BlockDistancesI8Fn = void (*)(const std::int8_t* block, std::uint32_t dims, const float* target,
+                                    const float* weight, float* out16);
 
 // Lower bounds of 16 boxes at once: box[d * 32 + lane] is box lane's low end in dimension d,
 // box[d * 32 + 16 + lane] its high end; per lane, acc = 0, then for d in order

@@ -53,14 +53,6 @@ inline void block_distances(const T* block, std::uint32_t dims, const float* tar
   for (std::uint32_t l = 0; l < kSearchLanes; ++l) out16[l] = acc[l];
 }
 
-template <class Load, class T>
-inline void blocks_distances(const T* blocks, std::uint32_t count, std::uint32_t dims, const float* target,
-                             const float* weight, float* out) noexcept {
-  const std::size_t stride = std::size_t(dims) * kSearchLanes;
-  for (std::uint32_t k = 0; k < count; ++k)
-    block_distances<Load>(blocks + k * stride, dims, target, weight, out + std::size_t(k) * kSearchLanes);
-}
-
 inline void box_bounds_scalar(const float* box, std::uint32_t dims, const float* target, const float* weight,
                               float* out16) noexcept {
   float acc[kSearchLanes];
@@ -81,17 +73,17 @@ inline void box_bounds_scalar(const float* box, std::uint32_t dims, const float*
 
 // The scalar path's search entries (make_set's S).
 struct SearchKernels {
-  static void block_distances_f32(const float* blocks, std::uint32_t count, std::uint32_t dims, const float* target,
-                                  const float* weight, float* out) {
-    blocks_distances<SearchLoadF32>(blocks, count, dims, target, weight, out);
+  static void block_distances_f32(const float* block, std::uint32_t dims, const float* target, const float* weight,
+                                  float* out16) {
+    block_distances<SearchLoadF32>(block, dims, target, weight, out16);
   }
-  static void block_distances_f16(const std::uint16_t* blocks, std::uint32_t count, std::uint32_t dims,
-                                  const float* target, const float* weight, float* out) {
-    blocks_distances<SearchLoadF16>(blocks, count, dims, target, weight, out);
+  static void block_distances_f16(const std::uint16_t* block, std::uint32_t dims, const float* target,
+                                  const float* weight, float* out16) {
+    block_distances<SearchLoadF16>(block, dims, target, weight, out16);
   }
-  static void block_distances_i8(const std::int8_t* blocks, std::uint32_t count, std::uint32_t dims,
-                                 const float* target, const float* weight, float* out) {
-    blocks_distances<SearchLoadI8>(blocks, count, dims, target, weight, out);
+  static void block_distances_i8(const std::int8_t* block, std::uint32_t dims, const float* target, const float* weight,
+                                 float* out16) {
+    block_distances<SearchLoadI8>(block, dims, target, weight, out16);
   }
   static void box_bounds(const float* box, std::uint32_t dims, const float* target, const float* weight, float* out16) {
     box_bounds_scalar(box, dims, target, weight, out16);

@@ -24,41 +24,19 @@ struct SearchKernelsSimd {
   static constexpr std::uint32_t R = kSearchLanes / W;
   static_assert(kSearchLanes % W == 0, "a block's 16 lanes must be whole registers");
 
-  // Blocks summed side by side: enough independent accumulators (G x R registers) to hide the
-  // latency of the additions, each lane's sum still in the scalar order.
-  static constexpr std::uint32_t G = R >= 4 ? 1 : 4 / R;
-
-  template <std::uint32_t N, class Load, class T>
-  static void group(const T* blocks, std::uint32_t dims, const float* target, const float* weight,
-                    float* out) noexcept {
-    const std::size_t stride = std::size_t(dims) * kSearchLanes;
-    B acc[N][R];
-    for (std::uint32_t k = 0; k < N; ++k)
-      for (std::uint32_t r = 0; r < R; ++r) acc[k][r] = B(0.0f);
+  template <class Load, class T>
+  static void run(const T* block, std::uint32_t dims, const float* target, const float* weight, float* out16) noexcept {
+    B acc[R];
+    for (std::uint32_t r = 0; r < R; ++r) acc[r] = B(0.0f);
     for (std::uint32_t d = 0; d < dims; ++d) {
+      const T* row = block + std::size_t(d) * kSearchLanes;
       const B t(target[d]), w(weight[d]);
-      for (std::uint32_t k = 0; k < N; ++k) {
-        const T* row = blocks + k * stride + std::size_t(d) * kSearchLanes;
-        for (std::uint32_t r = 0; r < R; ++r) {
-          const B diff = Load::load(row + std::size_t(r) * W) - t;
-          acc[k][r] = acc[k][r] + w * (diff * diff);
-        }
+      for (std::uint32_t r = 0; r < R; ++r) {
+        const B diff = Load::load(row + r * W) - t;
+        acc[r] = acc[r] + w * (diff * diff);
       }
     }
-    for (std::uint32_t k = 0; k < N; ++k)
-      for (std::uint32_t r = 0; r < R; ++r)
-        acc[k][r].store_unaligned(out + std::size_t(k) * kSearchLanes + std::size_t(r) * W);
-  }
-
-  template <class Load, class T>
-  static void run(const T* blocks, std::uint32_t count, std::uint32_t dims, const float* target, const float* weight,
-                  float* out) noexcept {
-    const std::size_t stride = std::size_t(dims) * kSearchLanes;
-    std::uint32_t k = 0;
-    for (; k + G <= count; k += G)
-      group<G, Load>(blocks + k * stride, dims, target, weight, out + std::size_t(k) * kSearchLanes);
-    for (; k < count; ++k)
-      group<1, Load>(blocks + k * stride, dims, target, weight, out + std::size_t(k) * kSearchLanes);
+    for (std::uint32_t r = 0; r < R; ++r) acc[r].store_unaligned(out16 + std::size_t(r) * W);
   }
 
   struct LoadF32 {
@@ -76,17 +54,17 @@ struct SearchKernelsSimd {
     static B load(const std::int8_t* p) noexcept { return xsimd::batch_cast<float>(I::load_unaligned(p)); }
   };
 
-  static void block_distances_f32(const float* blocks, std::uint32_t count, std::uint32_t dims, const float* target,
-                                  const float* weight, float* out) {
-    run<LoadF32>(blocks, count, dims, target, weight, out);
+  static void block_distances_f32(const float* block, std::uint32_t dims, const float* target, const float* weight,
+                                  float* out16) {
+    run<LoadF32>(block, dims, target, weight, out16);
   }
-  static void block_distances_f16(const std::uint16_t* blocks, std::uint32_t count, std::uint32_t dims,
-                                  const float* target, const float* weight, float* out) {
-    run<LoadF16>(blocks, count, dims, target, weight, out);
+  static void block_distances_f16(const std::uint16_t* block, std::uint32_t dims, const float* target,
+                                  const float* weight, float* out16) {
+    run<LoadF16>(block, dims, target, weight, out16);
   }
-  static void block_distances_i8(const std::int8_t* blocks, std::uint32_t count, std::uint32_t dims,
-                                 const float* target, const float* weight, float* out) {
-    run<LoadI8>(blocks, count, dims, target, weight, out);
+  static void block_distances_i8(const std::int8_t* block, std::uint32_t dims, const float* target, const float* weight,
+                                 float* out16) {
+    run<LoadI8>(block, dims, target, weight, out16);
   }
   // box_bounds_scalar on registers: max(max(below, above), 0) is the scalar's selects (no NaN
   // reaches here; -0 and +0 square alike).

@@ -26,7 +26,6 @@ namespace lmm {
 namespace {
 
 constexpr std::uint32_t kLanes = detail::kSearchLanes;  // frames per small block
-constexpr std::uint32_t kBruteBlocks = 16;              // blocks per kernel call in brute force
 constexpr std::uint32_t kSmallPerLarge = 4;             // small blocks per large block (64 frames)
 // The query's target lives on the stack (a search never allocates): this bounds feature_size.
 constexpr std::uint32_t kMaxDims = 1024;
@@ -73,19 +72,18 @@ struct SearchIndex::Impl {
 
   const std::uint8_t* block(std::uint32_t b) const noexcept { return data.data() + std::size_t(b) * block_bytes; }
 
-  // Distances of blocks [b, b + count) into out (count x 16).
-  void distances(std::uint32_t b, std::uint32_t count, const float* target, float* out) const noexcept {
+  void distances(std::uint32_t b, const float* target, float* out16) const noexcept {
     // Through void: every block starts at a multiple of its element size (data is 64-aligned).
     const void* p = block(b);
     switch (storage) {
       case DType::F32:
-        kernels->block_distances_f32(static_cast<const float*>(p), count, dims, target, weight.data(), out);
+        kernels->block_distances_f32(static_cast<const float*>(p), dims, target, weight.data(), out16);
         return;
       case DType::F16:
-        kernels->block_distances_f16(static_cast<const std::uint16_t*>(p), count, dims, target, weight.data(), out);
+        kernels->block_distances_f16(static_cast<const std::uint16_t*>(p), dims, target, weight.data(), out16);
         return;
       case DType::I8:
-        kernels->block_distances_i8(static_cast<const std::int8_t*>(p), count, dims, target, weight.data(), out);
+        kernels->block_distances_i8(static_cast<const std::int8_t*>(p), dims, target, weight.data(), out16);
         return;
       case DType::I4: break;
     }
@@ -398,7 +396,7 @@ Status search(const SearchIndex& index, const SearchQuery& query, SearchMethod m
   std::int64_t skip_first = 1, skip_last = 0;
   if (query.current_frame >= 0) {
     const std::uint32_t c = static_cast<std::uint32_t>(query.current_frame);
-    ix.distances(c / kLanes, 1, target, out);
+    ix.distances(c / kLanes, target, out);
     best = out[c % kLanes];
     frame = query.current_frame;
     if (const auto* clip = ix.clip_of(c)) {
@@ -410,15 +408,10 @@ Status search(const SearchIndex& index, const SearchQuery& query, SearchMethod m
 
   std::uint64_t tested = 0;
   if (method == SearchMethod::BruteForce) {
-    // kBruteBlocks blocks per kernel call: the kernel sums them side by side.
-    alignas(64) float many[kBruteBlocks * kLanes];
-    for (std::uint32_t first = 0; first < ix.blocks; first += kBruteBlocks) {
-      const std::uint32_t count = std::min(kBruteBlocks, ix.blocks - first);
-      ix.distances(first, count, target, many);
-      for (std::uint32_t b = first; b < first + count; ++b) {
-        tested += real_lanes(ix, b);
-        take_best(b, candidates(ix, b, skip_first, skip_last), many + std::size_t(b - first) * kLanes, best, frame);
-      }
+    for (std::uint32_t b = 0; b < ix.blocks; ++b) {
+      ix.distances(b, target, out);
+      tested += real_lanes(ix, b);
+      take_best(b, candidates(ix, b, skip_first, skip_last), out, best, frame);
     }
   } else {
     // 16 large boxes' bounds at a time; a small group's 16 bounds when one of its large blocks
@@ -442,7 +435,7 @@ Status search(const SearchIndex& index, const SearchQuery& query, SearchMethod m
                                    small_bounds);
           }
           if (cannot_beat(small_bounds[b % kLanes], best)) continue;
-          ix.distances(b, 1, target, out);
+          ix.distances(b, target, out);
           tested += real_lanes(ix, b);
           take_best(b, mask, out, best, frame);
         }
