@@ -46,6 +46,7 @@ def play_all(args, out: Path, log) -> list:
                 cmd += ["--beside", beside]
             run(cmd, log)
             stats = json.loads((out / f"{tag}.json").read_text())
+            stats.pop("per_frame")  # it stays in DIR/<script>_<case>.json
             stats["case"], stats["script_file"] = name, script.stem
             rows.append(stats)
     return rows
@@ -102,9 +103,26 @@ def table(rows: list) -> list:
     return lines
 
 
+def label(path: str) -> str:
+    """folder/name: the files of a comparison are often all called model.lmm."""
+    p = Path(path)
+    return f"{p.parent.name}/{p.name}" if p.parent.name else p.name
+
+
+def cpu() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or platform.machine()
+
+
 def crowd_tables(c: dict) -> list:
     lines = [f"### {c['count']} characters in one process, one core ({c['frames']} frames after a second's warm-up)",
-             "", "| case | network calls | kernel path | crowd frames/s | us per character per frame: mean / p50 / p99 |",
+             "", "| case | network calls | kernel path | crowd frames/s | "
+             "us per character per frame: mean / p50 / p99 |",
              "|---|---|---|---:|---:|"]
     for r in c["crowd"]:
         calls = "batched (one per network)" if r["batched"] else "one character at a time"
@@ -115,16 +133,18 @@ def crowd_tables(c: dict) -> list:
         lines += ["", "### Peak resident memory of a process serving one character (above an empty process)", "",
                   "| mode | file | database frames | file bytes | peak RSS (MiB) |", "|---|---|---:|---:|---:|"]
         for r in c["memory"]:
-            lines.append(f"| {r['mode']} | {Path(r['file']).name} | {r['frames']:,} | {r['file_bytes']:,} | "
+            lines.append(f"| {r['mode']} | {label(r['file'])} | {r['frames']:,} | {r['file_bytes']:,} | "
                          f"{r['peak_rss_bytes'] / 2**20:.2f} |")
         basic = [r for r in c["memory"] if r["mode"] == "basic"]
         learned = [r for r in c["memory"] if r["mode"] == "learned"]
         if basic and learned:
             big = max(basic, key=lambda r: r["frames"])
-            small = max(r["peak_rss_bytes"] for r in learned)
-            lines += ["", f"Basic on the largest database ({big['frames']:,} frames) over learned: "
-                      f"{big['peak_rss_bytes'] / small:.1f}x the peak memory, "
-                      f"{big['file_bytes'] / max(r['file_bytes'] for r in learned):.1f}x the file bytes."]
+            lines.append("")
+            for r in learned:
+                lines.append(f"Basic on the largest database ({big['frames']:,} frames) over learned "
+                             f"`{label(r['file'])}`: "
+                             f"{big['peak_rss_bytes'] / r['peak_rss_bytes']:.1f}x the peak memory, "
+                             f"{big['file_bytes'] / r['file_bytes']:.1f}x the file bytes.")
     return lines
 
 
@@ -149,9 +169,9 @@ def main(argv=None) -> int:
         print(s, file=sys.stderr, flush=True)
     rows = play_all(args, out, log)
     lines = ["# lmm play: basic and learned motion matching on the shipped pad scripts", "",
-             f"Machine: {platform.processor() or platform.machine()}, {time.strftime('%Y-%m-%d')}. "
-             f"Basic: `{Path(args.raw).name}`; learned: `{Path(args.model).name}`"
-             + (f" and `{Path(args.int8).name}`" if args.int8 else "") + ". One character, 60 Hz, times from the "
+             f"Machine: {cpu()}, {time.strftime('%Y-%m-%d')}. "
+             f"Basic: `{label(args.raw)}`; learned: `{label(args.model)}`"
+             + (f" and `{label(args.int8)}`" if args.int8 else "") + ". One character, 60 Hz, times from the "
              "character's own clock reads (one core, no other load); trajectory error: the character's root against "
              "the controller's simulated root; foot sliding: horizontal toe speed while in contact; pose vs basic: "
              "mean joint distance in character space from a basic character on the same pad.", ""]
