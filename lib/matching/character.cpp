@@ -65,8 +65,8 @@ std::uint32_t clip_end(const DatabaseInfo& db, std::int64_t frame) noexcept {
 }
 
 Status missing(const char* what, CharacterMode mode) {
-  return Status(ErrorCode::MissingData, std::string("the model has no ") + what + ", which " +
-                                            character_mode_name(mode) + " mode needs");
+  return Status(ErrorCode::MissingData,
+                std::string("the model has no ") + what + ", which " + character_mode_name(mode) + " mode needs");
 }
 
 }  // namespace
@@ -115,8 +115,7 @@ Result<Character> Character::create(const Model& model, const SearchIndex* index
   Character c;
   c.model_ = &model;
   c.settings_ = settings;
-  if (Status st = check_character_model(model, mode); !st)
-    return Status(st.code(), "character: " + st.message());
+  if (Status st = check_character_model(model, mode); !st) return Status(st.code(), "character: " + st.message());
   if (mode == CharacterMode::Basic) {
     if (!index) return Status(ErrorCode::InvalidArgument, "character: basic mode needs a SearchIndex of the model");
     if (index->frames() != model.database().frames || index->feature_size() != model.feature_size())
