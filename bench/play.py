@@ -40,14 +40,19 @@ def play_all(args, out: Path, log) -> list:
     for script in sorted(SCRIPTS.glob("*.json")):
         for name, model, mode, beside in cases:
             tag = f"{script.stem}_{name.replace(' ', '_')}"
-            cmd = [args.lmm, "play", model, "--input", script, "--mode", mode,
-                   "--out", out / f"{tag}.bvh", "--stats", out / f"{tag}.json"]
-            if beside:
-                cmd += ["--beside", beside]
-            run(cmd, log)
+            run([args.lmm, "play", model, "--input", script, "--mode", mode,
+                 "--out", out / f"{tag}.bvh", "--stats", out / f"{tag}.json"], log)
             stats = json.loads((out / f"{tag}.json").read_text())
             stats.pop("per_frame")  # it stays in DIR/<script>_<case>.json
             stats["case"], stats["script_file"] = name, script.stem
+            if beside:
+                # A second run for the distance from a basic character: its database reads share the
+                # caches, so the times above come from the run without it (the motion is the same).
+                run([args.lmm, "play", model, "--input", script, "--mode", mode, "--beside", beside,
+                     "--stats", out / f"{tag}_beside.json"], log)
+                with_basic = json.loads((out / f"{tag}_beside.json").read_text())
+                for key in ("beside", "pose_distance_cm", "pose_distance_max_cm"):
+                    stats[key] = with_basic[key]
             rows.append(stats)
     return rows
 
