@@ -318,6 +318,48 @@ TEST(Search, DatabaseStoredAsInt8OrHalfIsReadDequantised) {
   }
 }
 
+// IEEE half bits of v, which must be 0 or a normal half with at most 11 significant bits.
+std::uint16_t exact_half(float v) {
+  if (v == 0.0f) return 0;
+  int e = 0;
+  const float m = std::frexp(std::fabs(v), &e);  // v = m 2^e, m in [0.5, 1)
+  const auto mantissa = static_cast<std::uint32_t>(std::lround((m * 2.0f - 1.0f) * 1024.0f));
+  const auto exponent = static_cast<std::uint32_t>(e - 1 + 15);
+  return static_cast<std::uint16_t>((v < 0 ? 0x8000u : 0u) | (exponent << 10) | mantissa);
+}
+
+TEST(Search, DatabaseStoredAsHalfIsReadAsItsValues) {
+  // Features rounded to 11 significant bits (exact in half), stored as float16 and as float32:
+  // the same search, to the bit.
+  tools::ModelSpec spec = search_spec(6);
+  for (float& v : spec.db_x->f32) {
+    int e = 0;
+    std::frexp(v, &e);
+    v = std::fabs(v) < 1e-4f ? 0.0f : std::ldexp(std::round(std::ldexp(v, 11 - e)), e - 11);
+  }
+  tools::ModelSpec h = spec;
+  tools::TensorSpec& hx = *h.db_x;
+  hx.dtype = tools::SpecDType::F16;
+  hx.f16.clear();
+  for (float v : hx.f32) hx.f16.push_back(exact_half(v));
+  hx.f32.clear();
+  auto m32 = test::load_spec(spec);
+  auto m16 = test::load_spec(h);
+  ASSERT_TRUE(m32.ok() && m16.ok()) << m16.status().message();
+  auto ix32 = SearchIndex::build(*m32);
+  auto ix16 = SearchIndex::build(*m16);
+  ASSERT_TRUE(ix32.ok() && ix16.ok()) << ix16.status().message();
+  std::mt19937 rng(3);
+  for (const auto& query : make_queries(*m32, rng, 5, 10)) {
+    for (SearchMethod method : {SearchMethod::BruteForce, SearchMethod::BoundingBoxes}) {
+      const SearchResult a = run_search(*ix32, query, method);
+      const SearchResult b = run_search(*ix16, query, method);
+      EXPECT_EQ(a.frame, b.frame);
+      EXPECT_EQ(bits(a.cost), bits(b.cost));
+    }
+  }
+}
+
 TEST(Search, ClipEndsAndFramesOutsideClipsAreNeverReturned) {
   auto m = test::load_spec(search_spec(9));
   ASSERT_TRUE(m.ok());
