@@ -125,7 +125,7 @@ class Character {
   std::uint32_t frames_since_search_ = 0;
   bool must_search_ = true;  // the next tick searches whatever the timer (first tick, end of a clip)
   bool posed_ = false;       // a pose has been shown: a transition has something to continue
-  std::vector<float> x_, z_, y_, query_, inverse_scale_;
+  std::vector<float> x_, z_, y_, inverse_scale_;
   Pose animation_, previous_animation_, shown_;
   Inertializer inertializer_;
   TickStats stats_;

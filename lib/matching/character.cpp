@@ -15,6 +15,7 @@
 #include "lmm/decompress.h"
 #include "lmm/matching.h"
 #include "matching/matcher.h"
+#include "matching/vec3.h"
 
 namespace lmm {
 
@@ -28,6 +29,8 @@ struct CharacterAccess {
 
 namespace {
 
+using detail::distance;
+
 using Clock = std::chrono::steady_clock;
 
 double microseconds(Clock::time_point a, Clock::time_point b) noexcept {
@@ -40,11 +43,6 @@ Clock::time_point now_if(bool measure) noexcept { return measure ? Clock::now() 
 float angle_between(const Quat& a, const Quat& b) noexcept {
   const Vec3 r = quat_to_rotation_vector(quat_mul(a, quat_conjugate(b)));
   return std::sqrt(r.x * r.x + r.y * r.y + r.z * r.z);
-}
-
-float distance(const Vec3& a, const Vec3& b) noexcept {
-  const float x = a.x - b.x, y = a.y - b.y, z = a.z - b.z;
-  return std::sqrt(x * x + y * y + z * z);
 }
 
 // The matcher's squared normalised distance between two feature vectors.
@@ -158,8 +156,7 @@ std::size_t Character::bytes() const noexcept {
                sizeof(Vec3);
   };
   return sizeof(Character) +
-         (x_.capacity() + z_.capacity() + y_.capacity() + query_.capacity() + inverse_scale_.capacity()) *
-             sizeof(float) +
+         (x_.capacity() + z_.capacity() + y_.capacity() + inverse_scale_.capacity()) * sizeof(float) +
          pose_bytes(animation_) + pose_bytes(previous_animation_) + pose_bytes(shown_) +
          inertializer_.joint_count() * 4 * sizeof(Vec3);
 }

@@ -4,9 +4,15 @@
 
 #include <cmath>
 #include <cstring>
+#include "matching/vec3.h"
 
 namespace lmm {
 namespace {
+
+using detail::add;
+using detail::length;
+using detail::scale;
+using detail::sub;
 
 constexpr Vec3 kForward{0.0f, 0.0f, 1.0f};
 
@@ -17,11 +23,6 @@ float half_damping(float halflife) noexcept {
   constexpr float kHalfway = 1.67834699f;
   return kHalfway / (halflife + 1e-6f);
 }
-
-Vec3 add(const Vec3& a, const Vec3& b) noexcept { return Vec3{a.x + b.x, a.y + b.y, a.z + b.z}; }
-Vec3 sub(const Vec3& a, const Vec3& b) noexcept { return Vec3{a.x - b.x, a.y - b.y, a.z - b.z}; }
-Vec3 scale(const Vec3& a, float s) noexcept { return Vec3{a.x * s, a.y * s, a.z * s}; }
-float length(const Vec3& a) noexcept { return std::sqrt(a.x * a.x + a.y * a.y + a.z * a.z); }
 
 // The rotation about +y that faces world direction (x, z).
 Quat facing(float x, float z) noexcept {

@@ -7,13 +7,14 @@
 #include <string>
 
 #include "lmm/controller.h"
+#include "matching/vec3.h"
 
 namespace lmm {
 namespace {
 
-Vec3 add(const Vec3& a, const Vec3& b) noexcept { return Vec3{a.x + b.x, a.y + b.y, a.z + b.z}; }
-Vec3 sub(const Vec3& a, const Vec3& b) noexcept { return Vec3{a.x - b.x, a.y - b.y, a.z - b.z}; }
-float length(const Vec3& a) noexcept { return std::sqrt(a.x * a.x + a.y * a.y + a.z * a.z); }
+using detail::add;
+using detail::length;
+using detail::sub;
 
 // Offsets below these (with their rates) are zero: a millionth of a radian or a tenth of a
 // micrometre is nothing to see, and exact zeros let update() skip the settled joints.
