@@ -68,9 +68,9 @@ Status decompress_batch(const Model& model, std::size_t rows, Span<const float> 
   if (!net) return net.status();
   const std::uint32_t xs = m.x_layout.size, zs = m.z_size, ys = m.y_layout.size;
   Status st;
-  if (!(st = detail::check_size(x, rows * xs, "x"))) return st;
-  if (!(st = detail::check_size(z, rows * zs, "z"))) return st;
-  if (!(st = detail::check_size(Span<const float>(y.data(), y.size()), rows * ys, "y"))) return st;
+  if (!(st = detail::check_rows(x, rows, xs, "x"))) return st;
+  if (!(st = detail::check_rows(z, rows, zs, "z"))) return st;
+  if (!(st = detail::check_rows(Span<const float>(y.data(), y.size()), rows, ys, "y"))) return st;
   if (!(st = detail::check_finite(x, "x"))) return st;
   if (!(st = detail::check_finite(z, "z"))) return st;
   if (!(st = detail::check_workspace(workspace, **net))) return st;
@@ -99,7 +99,7 @@ Status decompress_frames(const Model& model, Span<const std::uint32_t> frames, W
   if (!(st = need_database(m, m.db_x, "features x"))) return st;
   if (!(st = need_database(m, m.db_z, "latents z"))) return st;
   const std::uint32_t xs = m.x_layout.size, ys = m.y_layout.size;
-  if (!(st = detail::check_size(Span<const float>(y.data(), y.size()), frames.size() * ys, "y"))) return st;
+  if (!(st = detail::check_rows(Span<const float>(y.data(), y.size()), frames.size(), ys, "y"))) return st;
   for (std::uint32_t f : frames)
     if (!(st = check_frame(m, f))) return st;
   if (!(st = detail::check_workspace(workspace, **net))) return st;

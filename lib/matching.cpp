@@ -22,10 +22,10 @@ Status step_batch(const Model& model, std::size_t rows, Span<const float> x, Spa
   if (!net) return net.status();
   const std::uint32_t xs = m.x_layout.size, zs = m.z_size;
   Status st;
-  if (!(st = detail::check_size(x, rows * xs, "x"))) return st;
-  if (!(st = detail::check_size(z, rows * zs, "z"))) return st;
-  if (!(st = detail::check_size(Span<const float>(x_next.data(), x_next.size()), rows * xs, "x_next"))) return st;
-  if (!(st = detail::check_size(Span<const float>(z_next.data(), z_next.size()), rows * zs, "z_next"))) return st;
+  if (!(st = detail::check_rows(x, rows, xs, "x"))) return st;
+  if (!(st = detail::check_rows(z, rows, zs, "z"))) return st;
+  if (!(st = detail::check_rows(Span<const float>(x_next.data(), x_next.size()), rows, xs, "x_next"))) return st;
+  if (!(st = detail::check_rows(Span<const float>(z_next.data(), z_next.size()), rows, zs, "z_next"))) return st;
   if (!(st = detail::check_finite(x, "x"))) return st;
   if (!(st = detail::check_finite(z, "z"))) return st;
   if (!(st = detail::check_workspace(workspace, **net))) return st;
@@ -62,9 +62,9 @@ Status project_batch(const Model& model, std::size_t rows, Span<const float> que
   if (!net) return net.status();
   const std::uint32_t xs = m.x_layout.size, zs = m.z_size;
   Status st;
-  if (!(st = detail::check_size(query, rows * xs, "query"))) return st;
-  if (!(st = detail::check_size(Span<const float>(x_out.data(), x_out.size()), rows * xs, "x_out"))) return st;
-  if (!(st = detail::check_size(Span<const float>(z_out.data(), z_out.size()), rows * zs, "z_out"))) return st;
+  if (!(st = detail::check_rows(query, rows, xs, "query"))) return st;
+  if (!(st = detail::check_rows(Span<const float>(x_out.data(), x_out.size()), rows, xs, "x_out"))) return st;
+  if (!(st = detail::check_rows(Span<const float>(z_out.data(), z_out.size()), rows, zs, "z_out"))) return st;
   if (!(st = detail::check_finite(query, "query"))) return st;
   if (!(st = detail::check_workspace(workspace, **net))) return st;
   const detail::PackedNetwork& projector = **net;

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <limits>
 #include <string>
 
 #include "util/aligned.h"
@@ -23,6 +24,11 @@ Workspace::Workspace(const Model& model, std::size_t max_batch) noexcept {
     inputs = std::max<std::size_t>(inputs, detail::pad_to_panel(p->inputs));
   }
   if (max_batch == 0) return;
+  // Per row: the input, two activation buffers (floats) and the quantised activations (bytes);
+  // a max_batch whose buffers cannot be addressed leaves the workspace empty.
+  const std::size_t per_row = (inputs + 2 * width) * sizeof(float) + width;
+  const std::size_t fixed = width * sizeof(std::uint32_t) + 5 * detail::kAlignment;
+  if (max_batch > (std::numeric_limits<std::size_t>::max() - fixed) / per_row) return;
   const std::size_t floats = max_batch * (inputs + 2 * width);
   const std::size_t bytes =
       floats * sizeof(float) + width * sizeof(std::uint32_t) + max_batch * width + 4 * detail::kAlignment;
@@ -57,6 +63,13 @@ Status check_size(Span<const float> v, std::size_t expected, const char* what) {
   if (v.size() == expected) return Status::success();
   return Status(ErrorCode::InvalidArgument, std::string(what) + " has " + std::to_string(v.size()) +
                                                 " values, expected " + std::to_string(expected));
+}
+
+Status check_rows(Span<const float> v, std::size_t rows, std::size_t size, const char* what) {
+  if (size != 0 && rows > std::numeric_limits<std::size_t>::max() / size)
+    return Status(ErrorCode::InvalidArgument, std::string(what) + ": " + std::to_string(rows) + " rows of " +
+                                                  std::to_string(size) + " values do not fit in memory");
+  return check_size(v, rows * size, what);
 }
 
 Status check_workspace(Workspace& workspace, const PackedNetwork& net) {

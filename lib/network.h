@@ -34,6 +34,9 @@ struct WorkspaceAccess {
 Status check_finite(Span<const float> v, const char* what);
 // InvalidArgument unless `v` has `expected` values.
 Status check_size(Span<const float> v, std::size_t expected, const char* what);
+// `v` holds `rows` rows of `size` values: check_size against rows * size, an error where that
+// product does not fit a size_t (a huge row count would otherwise wrap around and pass).
+Status check_rows(Span<const float> v, std::size_t rows, std::size_t size, const char* what);
 // WorkspaceTooSmall unless `workspace` has room for `net`.
 Status check_workspace(Workspace& workspace, const PackedNetwork& net);
 // The packed network of `role` (float32, int8 or both kinds of layer), or MissingData naming it.

@@ -116,6 +116,16 @@ TEST(Decompress, BadCalls) {
   EXPECT_EQ(decompress_frame(*m, 0, small_ws, y).code(), ErrorCode::WorkspaceTooSmall);
   Workspace empty;
   EXPECT_EQ(decompress_frame(*m, 0, empty, y).code(), ErrorCode::WorkspaceTooSmall);
+  // A batch too large to address: an empty workspace, not a small buffer written past its end.
+  Workspace huge(*m, std::numeric_limits<std::size_t>::max() / 4);
+  EXPECT_EQ(huge.max_batch(), 0u);
+  EXPECT_EQ(decompress_frame(*m, 0, huge, y).code(), ErrorCode::WorkspaceTooSmall);
+  // A row count whose rows * size overflows is named as such (a wrapped product could match the
+  // spans' sizes and pass).
+  const std::size_t wrap = std::size_t(1) << (sizeof(std::size_t) * 8 - 1);
+  s = decompress_batch(*m, wrap, Span<const float>(), Span<const float>(), ws, Span<float>());
+  EXPECT_EQ(s.code(), ErrorCode::InvalidArgument);
+  EXPECT_NE(s.message().find("do not fit in memory"), std::string::npos) << s.message();
 
   // A model without a decompressor (a raw pose database).
   tools::ModelSpec raw = test::small_spec(4, 6, 5, {32}, 9);
