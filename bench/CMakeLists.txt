@@ -59,3 +59,9 @@ lmm_warnings(lmm_memory)
 add_executable(lmm_characters characters.cpp)
 target_link_libraries(lmm_characters PRIVATE lmm::lmm lmm_measure)
 lmm_warnings(lmm_characters)
+
+# Many models in one run: the study's rows (train/lmm_train/study.py).
+add_executable(lmm_bench_models models_bench.cpp)
+target_include_directories(lmm_bench_models PRIVATE ${PROJECT_SOURCE_DIR}/lib ${CMAKE_CURRENT_BINARY_DIR})
+target_link_libraries(lmm_bench_models PRIVATE lmm::lmm benchmark::benchmark)
+lmm_warnings(lmm_bench_models)

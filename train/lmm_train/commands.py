@@ -60,7 +60,8 @@ def cmd_fit(args) -> int:
                         checkpoint_every=args.checkpoint_every, contact_weight=args.contact_weight,
                         rotation_loss=args.rotation_loss, fk_root=args.fk_root, output_norm=args.output_norm,
                         x_norm=args.x_norm, cross_clips=args.cross_clips, hard_fraction=args.hard_fraction,
-                        hard_every=args.hard_every)
+                        hard_every=args.hard_every,
+                        log_every=min(fit.FitConfig.log_every, max(args.iterations, 1)))  # a short run logs too
     if cfg.iterations <= 0 or cfg.batch <= 0 or cfg.latent <= 0:
         raise UserError("--iterations, --batch and --latent must be positive")
     trainer = fit.Trainer(db, cfg, Path(args.out), log=_log)
@@ -239,6 +240,10 @@ def cmd_quantise(args) -> int:
 
 def _print_summary(s: dict, worst: int) -> None:
     for k, v in s.items():
+        if isinstance(v, dict):
+            print(f"{k:28s} mean {v['mean_cm']:.4f}, p99 {v['p99_cm']:.4f}, max {v['max_cm']:.4f} cm "
+                  f"({', '.join(v['joints'])})")
+            continue
         if isinstance(v, list):
             continue
         print(f"{k:28s} {v:.4f}" if isinstance(v, float) else f"{k:28s} {v}")
@@ -521,3 +526,5 @@ def add_verbs(sub) -> None:
     _add_evaluate(sub)
     _add_evaluate_full(sub)
     _add_plot(sub)
+    from . import study
+    study.add_verb(sub)

@@ -54,6 +54,19 @@ def per_joint(pos: np.ndarray, rot: np.ndarray, names: list) -> list:
              "p99_deg": float(np.percentile(rot[:, j], 99))} for j in range(pos.shape[1])]
 
 
+def leaves(parents) -> list:
+    """The end effectors: joints 1..J-1 that no joint has as its parent (hands, toes, head)."""
+    has_child = {int(p) for p in parents}
+    return [j for j in range(1, len(parents)) if j not in has_child]
+
+
+def joint_group(pos: np.ndarray, joints: list, names: list) -> dict:
+    """Mean / p99 / max position error (cm) over the given joints (1..J-1) of every frame."""
+    v = pos[:, [j - 1 for j in joints]]
+    return {"joints": [names[j] for j in joints], "mean_cm": float(v.mean()) if v.size else 0.0,
+            "p99_cm": float(np.percentile(v, 99)) if v.size else 0.0, "max_cm": float(v.max()) if v.size else 0.0}
+
+
 def tail(pos: np.ndarray, clips: list, names: list, worst: int) -> dict:
     """The `worst` frames by their largest joint error (clip, frame in the clip, joint, error),
     largest first, and per clip the max and the 99.9th percentile ([frames, J-1] errors)."""
@@ -161,6 +174,10 @@ def summary(model: lmmfile.ModelFile, raw: lmmfile.ModelFile, y_pred: np.ndarray
         "weights_dtype": weights_dtype(net),
         "per_joint": per_joint(per_frame, rot.reshape(frames, -1), model.skeleton.names),
     }
+    ends = leaves(model.skeleton.parents)
+    rest = [j for j in range(1, len(model.skeleton.parents)) if j not in ends]
+    out["end_effectors"] = joint_group(per_frame, ends, model.skeleton.names)
+    out["other_joints"] = joint_group(per_frame, rest, model.skeleton.names)
     if worst > 0:
         out.update(tail(per_frame, model.database.clips, model.skeleton.names, worst))
     if sliding:
