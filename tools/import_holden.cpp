@@ -47,7 +47,7 @@ class Reader {
   bool floats(std::uint64_t n, std::vector<float>* out) {
     if (n > (bytes_.size() - pos_) / 4) return false;
     out->resize(n);
-    std::memcpy(out->data(), bytes_.data() + pos_, n * 4);
+    if (n > 0) std::memcpy(out->data(), bytes_.data() + pos_, n * 4);  // an empty vector's data() may be null
     pos_ += n * 4;
     return true;
   }
@@ -105,6 +105,7 @@ std::string read_network(Reader& r, NetworkSpec* net) {
     std::vector<float> w, b;
     if (!r.u32(&rows) || !r.u32(&cols) || !r.floats(std::uint64_t(rows) * cols, &w) || !r.array(&b) || b.size() != cols)
       return "layer " + std::to_string(l + 1) + " is truncated or inconsistent";
+    if (rows == 0 || cols == 0) return "layer " + std::to_string(l + 1) + " has no inputs or no outputs";
     LayerSpec layer;
     layer.inputs = rows;
     layer.outputs = cols;

@@ -107,3 +107,11 @@ def test_imported_network_evaluates_as_the_reference(tmp_path, run_lmm, name):
         assert list(zero) == [331, 333, 335]
     for c in zero:
         assert np.all(got[:, c] == out_mean[c]), f"output {c} (std 0) is not its mean {out_mean[c]}"
+
+
+def test_zero_length_arrays_are_refused(tmp_path, run_lmm):
+    # Every array empty and one 0 x 0 layer: a clear error (an empty array once memcpy'd from null).
+    empty = tmp_path / "empty.bin"
+    empty.write_bytes(struct.pack("<IIII", 0, 0, 0, 0) + struct.pack("<III", 1, 0, 0) + struct.pack("<I", 0))
+    r = run_lmm("import-holden", empty, tmp_path / "o.lmm", check=False)
+    assert r.returncode == 1 and "empty.bin" in r.stderr and not (tmp_path / "o.lmm").exists(), r.stderr
