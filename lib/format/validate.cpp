@@ -6,6 +6,7 @@
 #include <string>
 #include <string_view>
 
+#include "format/bounds.h"
 #include "format/model_impl.h"
 #include "kernels/int8_rules.h"
 #include "lmm_layouts.h"
@@ -144,6 +145,9 @@ Status check_tensor(const fb::Tensor* t, const std::string& what, std::uint64_t 
 Status check_layout(const fb::Layout* layout, const char* what, Layout* out) {
   if (!layout) return invalid(what, ": missing");
   if (layout->size() == 0) return invalid(what, ": size is 0");
+  if (layout->size() > kMaxVectorSize) return invalid(what, ": size ", layout->size(), " is above ", kMaxVectorSize);
+  if (length(layout->segments()) > kMaxSegments)
+    return invalid(what, ": has ", length(layout->segments()), " segments, at most ", kMaxSegments);
   out->size = layout->size();
   if (layout->segments()) {
     for (flatbuffers::uoffset_t i = 0; i < layout->segments()->size(); ++i) {
@@ -163,6 +167,7 @@ Status check_skeleton(const fb::Skeleton* s, Skeleton* out) {
   if (!s) return invalid("skeleton: missing");
   const std::uint64_t joints = length(s->parents());
   if (joints == 0) return invalid("skeleton: has no joints");
+  if (joints > kMaxJoints) return invalid("skeleton: has ", joints, " joints, at most ", kMaxJoints);
   if (length(s->names()) != joints)
     return invalid("skeleton: has ", length(s->names()), " names for ", joints, " joints");
   if (length(s->offsets()) != joints * 3)
@@ -180,7 +185,8 @@ Status check_skeleton(const fb::Skeleton* s, Skeleton* out) {
   Status st = check_finite_vector(s->offsets(), "skeleton offsets");
   if (!st) return st;
   out->offsets.assign(s->offsets()->begin(), s->offsets()->end());
-  if (!(std::isfinite(s->fps()) && s->fps() > 0.0f)) return invalid("skeleton: fps is ", s->fps(), ", expected > 0");
+  if (!(s->fps() >= kMinFps && s->fps() <= kMaxFps))
+    return invalid("skeleton: fps is ", s->fps(), ", expected ", kMinFps, " to ", kMaxFps);
   if (!(std::isfinite(s->source_fps()) && s->source_fps() >= 0.0f))
     return invalid("skeleton: source_fps is ", s->source_fps());
   out->fps = s->fps();
@@ -224,11 +230,16 @@ Status check_network(const fb::Network* net, NetworkInfo* info) {
   const std::string name = role_label(net->role());
   info->role = static_cast<NetworkRole>(net->role());
   if (length(net->layers()) == 0) return invalid(name, ": has no layers");
+  if (length(net->layers()) > kMaxLayers)
+    return invalid(name, ": has ", length(net->layers()), " layers, at most ", kMaxLayers);
   for (flatbuffers::uoffset_t l = 0; l < net->layers()->size(); ++l) {
     const fb::Dense* d = net->layers()->Get(l);
     const std::string what = name + " layer " + std::to_string(l + 1);
     if (d->inputs() == 0 || d->outputs() == 0)
       return invalid(what, ": has ", d->inputs(), " inputs and ", d->outputs(), " outputs");
+    if (d->inputs() > kMaxVectorSize || d->outputs() > kMaxVectorSize)
+      return invalid(what, ": has ", d->inputs(), " inputs and ", d->outputs(), " outputs, at most ", kMaxVectorSize,
+                     " each");
     if (l > 0 && d->inputs() != info->layers.back().outputs)
       return invalid(what, ": takes ", d->inputs(), " inputs but layer ", l, " gives ", info->layers.back().outputs);
     if (d->activation() < fb::Activation_MIN || d->activation() > fb::Activation_MAX)
@@ -278,9 +289,10 @@ Status check_network(const fb::Network* net, NetworkInfo* info) {
   return Status::success();
 }
 
-Status check_network_sizes(const NetworkInfo& net, std::uint32_t x, std::uint32_t y, std::uint32_t z) {
+Status check_network_sizes(const NetworkInfo& net, std::uint64_t x, std::uint64_t y, std::uint64_t z) {
   const std::string name = network_role_name(net.role);
-  auto expect = [&](const char* side, std::uint32_t actual, std::uint32_t expected, const char* why) {
+  // 64-bit sums: x + z never wraps (the sizes are bounded too, kMaxVectorSize).
+  auto expect = [&](const char* side, std::uint64_t actual, std::uint64_t expected, const char* why) {
     if (actual == expected) return Status::success();
     return invalid(name, ": has ", actual, " ", side, ", expected ", expected, " (", why, ")");
   };
@@ -405,6 +417,7 @@ Status validate_model(Model::Impl& m) {
   if (!(st = check_layout(r->y_layout(), "y layout", &m.y_layout))) return st;
   resolve_pose_layout(m);
   m.z_size = r->z_size();
+  if (m.z_size > kMaxVectorSize) return invalid("z_size ", m.z_size, " is above ", kMaxVectorSize);
   if (r->networks()) {
     for (const fb::Network* net : *r->networks()) {
       NetworkInfo info;

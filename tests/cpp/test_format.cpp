@@ -289,3 +289,48 @@ TEST(Format, KernelPathNamesRoundTrip) {
   EXPECT_FALSE(parse_kernel_path("avx1024", &q));
   EXPECT_EQ(available_kernel_paths().front(), KernelPath::Scalar);
 }
+
+// The bounds of a sane model (lib/format/bounds.h): each field outside them is refused by name.
+TEST(Format, BoundsOfASaneModel) {
+  tools::ModelSpec s = small_spec();
+  s.z_size = 4294967295u;  // x + z summed in 32 bits would wrap
+  expect_error(load_spec(s), ErrorCode::InvalidModel, "z_size 4294967295 is above 65536");
+
+  for (float fps : {1e-45f, 0.5f, 1e38f, std::numeric_limits<float>::quiet_NaN()}) {
+    s = small_spec();
+    s.fps = fps;
+    expect_error(load_spec(s), ErrorCode::InvalidModel, "skeleton: fps is ");
+  }
+
+  s = small_spec();
+  s.names.resize(4097, "j");
+  s.parents.assign(4097, 0);
+  s.parents[0] = -1;
+  s.offsets.assign(4097 * 3, 0.0f);
+  expect_error(load_spec(s), ErrorCode::InvalidModel, "skeleton: has 4097 joints, at most 4096");
+
+  s = small_spec();
+  for (int i = 0; i < 4097; ++i) s.x_segments.push_back({"extra" + std::to_string(i), 0, 0});
+  expect_error(load_spec(s), ErrorCode::InvalidModel, "x layout: has " + std::to_string(4097 + small_spec().x_segments.size()) + " segments, at most 4096");
+
+  s = small_spec();  // a hidden layer of 70,000: its int8 dot products could overflow int32
+  tools::LayerSpec& wide = s.networks[0].layers[0];
+  wide.outputs = 70000;
+  wide.weight.rows = 70000;
+  wide.weight.f32.assign(std::size_t(70000) * wide.inputs, 0.0f);
+  wide.bias.assign(70000, 0.0f);
+  expect_error(load_spec(s), ErrorCode::InvalidModel, "decompressor layer 1: has 30 inputs and 70000 outputs, at most 65536");
+
+  s = small_spec();
+  const tools::LayerSpec square = [] {
+    tools::LayerSpec l;
+    l.inputs = l.outputs = 16;
+    l.activation = 1;
+    l.weight.rows = l.weight.cols = 16;
+    l.weight.f32.assign(256, 0.0f);
+    l.bias.assign(16, 0.0f);
+    return l;
+  }();
+  s.networks[0].layers.insert(s.networks[0].layers.begin() + 1, 64, square);
+  expect_error(load_spec(s), ErrorCode::InvalidModel, "decompressor: has 66 layers, at most 64");
+}

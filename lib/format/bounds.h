@@ -1,0 +1,27 @@
+// The bounds of a sane model. The loader refuses a file outside them with a message naming the
+// field: within them every size, sum and product the runtime computes fits its integer type, an
+// int8 dot product stays exact in int32, and the work a tool does stays proportional to the
+// file (a 4 MB file of 80,000 layout segments or a 32,000-joint chain took seconds and hundreds
+// of megabytes before these). Real models are far inside: LaFAN1's 23 joints, 338 pose values,
+// 15 segments, 512-wide layers.
+#pragma once
+
+#include <cstdint>
+
+#include "kernels/int8_rules.h"
+
+namespace lmm::detail {
+
+// x, y and z, and each layer's inputs and outputs.
+constexpr std::uint32_t kMaxVectorSize = 65536;
+constexpr std::uint32_t kMaxJoints = 4096;
+constexpr std::uint32_t kMaxSegments = 4096;  // per layout
+constexpr std::uint32_t kMaxLayers = 64;      // per network
+// Frame rates: a frame time must be printable in a BVH and a plausible capture rate.
+constexpr float kMinFps = 1.0f, kMaxFps = 10000.0f;
+
+// Every int8 product is at most kInt8Max^2 in magnitude; a layer's sum of them must fit int32.
+static_assert(std::uint64_t(kMaxVectorSize) * kInt8Max * kInt8Max <= std::uint64_t(INT32_MAX),
+              "an int8 layer of kMaxVectorSize inputs could overflow its int32 accumulator");
+
+}  // namespace lmm::detail
