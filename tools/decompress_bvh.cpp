@@ -12,6 +12,7 @@
 
 #include "bvh_write.h"
 #include "commands.h"
+#include "files.h"
 #include "lmm/lmm.h"
 #include "measure.h"
 
@@ -54,6 +55,10 @@ int parse(const std::vector<std::string>& args, Options* o) {
   }
   if (o->model.empty() || o->out.empty() || o->clip < 0) {
     std::fprintf(stderr, "%s", kUsage);
+    return 2;
+  }
+  if (same_file(o->out, o->model) || (!o->raw.empty() && same_file(o->out, o->raw))) {
+    std::fprintf(stderr, "lmm decompress: --out %s is one of the inputs; refusing to overwrite it\n", o->out.c_str());
     return 2;
   }
   return 0;

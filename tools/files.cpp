@@ -26,6 +26,10 @@ bool read_file(const std::string& path, std::vector<std::uint8_t>* out) {
 }
 
 Status write_file_atomically(const std::string& path, const std::function<Status(std::FILE*)>& write) {
+  // The rename would replace whatever is there: a device node, a FIFO, a directory's entry.
+  struct stat st_path;
+  if (::stat(path.c_str(), &st_path) == 0 && !S_ISREG(st_path.st_mode))
+    return Status(ErrorCode::IoError, path + ": exists and is not a regular file; refusing to replace it");
   const std::string tmp = path + ".tmp" + std::to_string(static_cast<long>(::getpid()));
   std::FILE* f = std::fopen(tmp.c_str(), "wbx");
   if (!f) return Status(ErrorCode::IoError, "cannot write " + tmp + ": " + std::strerror(errno));

@@ -21,7 +21,8 @@ bool same_file(const std::string& a, const std::string& b);
 
 // Writes `path` through PATH.tmp<pid> (created exclusively, so a stale one or a link is never
 // followed) renamed over it once `write` succeeds and the file is closed. On any failure the
-// temporary is removed, `path` is left as it was, and the Status names the file.
+// temporary is removed, `path` is left as it was, and the Status names the file. A `path` that
+// exists and is not a regular file (a device, a FIFO, a directory) is refused untouched.
 Status write_file_atomically(const std::string& path, const std::function<Status(std::FILE*)>& write);
 
 }  // namespace lmm::tools

@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "commands.h"
+#include "files.h"
 #include "lmm/lmm.h"
 #include "model_writer.h"
 
@@ -185,6 +186,10 @@ int command_import_holden(const std::vector<std::string>& args) {
     return 2;
   }
   net.role = static_cast<int>(role);
+  if (same_file(o.out, o.in)) {
+    std::fprintf(stderr, "lmm import-holden: %s is the input; refusing to overwrite it\n", o.out.c_str());
+    return 2;
+  }
   std::vector<std::uint8_t> bytes;
   if (!read_file(o.in, &bytes)) {
     std::fprintf(stderr, "lmm import-holden: %s: cannot read\n", o.in.c_str());
