@@ -39,6 +39,9 @@ class BVH:
 
 
 _CHANNELS = {"Xposition", "Yposition", "Zposition", "Xrotation", "Yrotation", "Zrotation"}
+# The frame rates a file may have: lib/format/bounds.h's kMinFps and kMaxFps (the runtime refuses
+# a model outside them; tests/python/test_bvh.py holds the two equal).
+MIN_FPS, MAX_FPS = 1.0, 10000.0
 
 
 def _tokens(text: str):
@@ -66,6 +69,7 @@ class _HierarchyParser:
         self.h = _Hierarchy()
         self.stack = []       # joint indices of open braces; an End Site block is -2 - its owner
         self.pending = None   # ("joint", name) or ("end", None) waiting for its "{"
+        self.with_channels = set()  # joints whose CHANNELS line was read
 
     def error(self, lineno, msg: str) -> BVHError:
         return BVHError(f"{self.path}: line {lineno}: {msg}")
@@ -94,6 +98,8 @@ class _HierarchyParser:
             raise self.error(lineno, "a second ROOT; one skeleton per file")
         if tok == "JOINT" and not self.stack:
             raise self.error(lineno, "JOINT outside of any joint's braces")
+        if self.stack and self.stack[-1] < 0:
+            raise self.error(lineno, f"{tok} inside an End Site (an End Site has no children)")
         self.pending = ("joint", self.toks[i + 1][1])
         return 2
 
@@ -152,7 +158,14 @@ class _HierarchyParser:
         except ValueError:
             raise self.error(lineno, "CHANNELS needs a count") from None
         self.need(i, 1 + n)
+        joint = self.stack[-1]
+        if joint in self.with_channels:
+            raise self.error(lineno, f"joint '{self.h.names[joint]}' has a second CHANNELS line")
+        self.with_channels.add(joint)
         chans = [self.toks[i + 2 + k][1] for k in range(n)]
+        twice = sorted({c for c in chans if chans.count(c) > 1})
+        if twice:
+            raise self.error(lineno, f"joint '{self.h.names[joint]}' lists channel {twice[0]} twice")
         bad = [c for c in chans if c not in _CHANNELS]
         if bad or n not in (0, 3, 6) and not (0 < n <= 6):
             raise self.error(lineno, f"CHANNELS {n}: unknown channel '{bad[0] if bad else n}'")
@@ -179,9 +192,12 @@ def _sections(path: str) -> tuple:
         text = Path(path).read_text(errors="replace")
     except OSError as e:
         raise BVHError(f"{path}: cannot read: {e.strerror}") from None
-    head, sep, motion = text.partition("MOTION")
-    if not sep:
+    text = text.removeprefix("\ufeff")  # a UTF-8 byte-order mark
+    # MOTION as the keyword on its own line, not inside a joint's name.
+    m = re.search(r"^[ \t]*MOTION[ \t]*\r?$", text, flags=re.MULTILINE)
+    if not m:
         raise BVHError(f"{path}: no MOTION section")
+    head, motion = text[:m.start()], text[m.end():]
     if "HIERARCHY" not in head:
         raise BVHError(f"{path}: no HIERARCHY section")
     return head, motion
@@ -200,8 +216,9 @@ def _motion_header(path: str, motion: str) -> tuple:
         raise BVHError(f"{path}: bad 'Frames:' or 'Frame Time:' value") from None
     if nframes <= 0:
         raise BVHError(f"{path}: Frames: {nframes}, expected at least 1")
-    if not (math.isfinite(frame_time) and frame_time > 0):
-        raise BVHError(f"{path}: Frame Time: {frame_time}, expected a positive number")
+    if not (math.isfinite(frame_time) and 1.0 / MAX_FPS <= frame_time <= 1.0 / MIN_FPS):
+        raise BVHError(f"{path}: Frame Time: {frame_time:g}, expected {1.0 / MAX_FPS:g} to {1.0 / MIN_FPS:g} s "
+                       f"({MIN_FPS:g} to {MAX_FPS:g} frames per second)")
     return nframes, frame_time
 
 
@@ -226,11 +243,11 @@ def _motion_values(path: str, head: str, motion: str, nchan: int, max_frames: in
             except ValueError:
                 raise BVHError(f"{path}: line {header_lines + start + k}: motion values are not numbers") from None
         raise
-    if values.size != nframes * nchan:
-        for k, l in enumerate(data_lines):
-            if len(l.split()) != nchan:
-                raise BVHError(f"{path}: line {header_lines + start + k}: {len(l.split())} values, "
-                               f"the HIERARCHY declares {nchan} channels")
+    # Line by line: a short line and a long one can add up to the right total.
+    for k, l in enumerate(data_lines):
+        if len(l.split()) != nchan:
+            raise BVHError(f"{path}: line {header_lines + start + k}: {len(l.split())} values, "
+                           f"the HIERARCHY declares {nchan} channels")
     values = values.reshape(nframes, nchan)
     if not np.all(np.isfinite(values)):
         f, c = np.argwhere(~np.isfinite(values))[0]

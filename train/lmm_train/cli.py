@@ -5,6 +5,7 @@ import argparse
 import sys
 
 
+from . import argtypes
 from .errors import UserError
 
 
@@ -33,10 +34,10 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser("random-model", help="write a model with random weights (for tests)",
                        description="Write a decompressor with random weights of the given sizes.")
     r.add_argument("out", help="output .lmm path")
-    r.add_argument("--joints", type=int, default=23, help="skeleton joints incl. the simulation bone (default 23)")
-    r.add_argument("--z", type=int, default=32, help="latent size (default 32)")
+    r.add_argument("--joints", type=argtypes.positive_int, default=23, help="skeleton joints incl. the simulation bone (default 23)")
+    r.add_argument("--z", type=argtypes.positive_int, default=32, help="latent size (default 32)")
     r.add_argument("--hidden", default="512", help="comma-separated hidden widths (default 512)")
-    r.add_argument("--frames", type=int, default=0, help="random database frames (default none)")
+    r.add_argument("--frames", type=argtypes.count, default=0, help="random database frames (default none)")
     r.add_argument("--with-y", action="store_true", help="also store random pose vectors y")
     r.add_argument("--seed", type=int, default=0)
     r.set_defaults(func=_cmd_random_model)

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import argtypes
 from .errors import UserError
 
 ALL_INT8_HELP = ("int8 for the first layer too (4x fewer bytes for its weights and the fastest kernels, but its "
@@ -35,7 +36,9 @@ def cmd_database(args) -> int:
     files = data.demo_files(args.data) if args.demo_takes else data.resolve_inputs(args.inputs, args.data)
     if not files:
         raise UserError("no BVH files: give files or folders, or --demo-takes")
-    fps = None if args.fps == "native" else float(args.fps)
+    if Path(args.out).is_dir():
+        raise UserError(f"--out {args.out} is a folder: give the .npz file to write")
+    fps = None if args.fps == "native" else args.fps
     t = time.time()
     db = database.build([str(f) for f in files], cfg, target_fps=fps, mirror=args.mirror, trim=not args.no_trim,
                         max_frames=args.max_frames, log=_log)
@@ -326,6 +329,13 @@ def cmd_plot(args) -> int:
     if not csv_path.exists():
         raise UserError(f"{csv_path}: no loss log")
     out = args.out or str(csv_path.with_suffix(".png"))
+    try:
+        with open(csv_path, encoding="utf-8") as f:
+            header = f.readline()
+    except (OSError, UnicodeDecodeError) as e:
+        raise UserError(f"{csv_path}: not a loss log ({e})") from None
+    if not header.startswith("iteration,"):
+        raise UserError(f"{csv_path}: not a loss log (loss.csv of fit, fit-stepper or fit-projector)")
     plots.loss_curve(csv_path, out)
     _log(f"plot: {out}")
     return 0
@@ -339,10 +349,10 @@ def _add_database(sub) -> None:
     d.add_argument("--data", help="data folder (default $LMM_DATA or ../shared/mocap)")
     d.add_argument("--demo-takes", action="store_true", help="the demo's LaFAN1 locomotion takes")
     d.add_argument("--skeleton", help="TOML skeleton file (joint roles, units, mirror pairs)")
-    d.add_argument("--fps", default="60", help="resample to this rate, or 'native' (default 60)")
+    d.add_argument("--fps", default=60.0, type=argtypes.fps, help="resample to this rate, or 'native' (default 60)")
     d.add_argument("--mirror", action="store_true", help="add left/right mirrored copies")
     d.add_argument("--no-trim", action="store_true", help="keep leading/trailing T-poses")
-    d.add_argument("--max-frames", type=int, help="read at most this many frames per file")
+    d.add_argument("--max-frames", type=argtypes.positive_int, help="read at most this many frames per file")
     d.set_defaults(func=cmd_database)
 
 
@@ -351,17 +361,17 @@ def _add_fit(sub) -> None:
                        description="Train the Compressor and Decompressor on a database.")
     f.add_argument("database", help=".npz from 'database'")
     f.add_argument("--out", required=True, help="output folder (checkpoint.pt, loss.csv, loss.png, latent.npy)")
-    f.add_argument("--iterations", type=int, default=40000)
-    f.add_argument("--batch", type=int, default=32)
-    f.add_argument("--lr", type=float, default=1e-3)
-    f.add_argument("--weight-decay", type=float, default=1e-3)
-    f.add_argument("--lr-decay", type=float, default=0.99, help="multiply the lr by this every --decay-every")
-    f.add_argument("--decay-every", type=int, default=1000, help="iterations between lr decays (default 1000)")
-    f.add_argument("--latent", type=int, default=32)
+    f.add_argument("--iterations", type=argtypes.positive_int, default=40000)
+    f.add_argument("--batch", type=argtypes.positive_int, default=32)
+    f.add_argument("--lr", type=argtypes.positive, default=1e-3)
+    f.add_argument("--weight-decay", type=argtypes.non_negative, default=1e-3)
+    f.add_argument("--lr-decay", type=argtypes.decay, default=0.99, help="multiply the lr by this every --decay-every")
+    f.add_argument("--decay-every", type=argtypes.positive_int, default=1000, help="iterations between lr decays (default 1000)")
+    f.add_argument("--latent", type=argtypes.positive_int, default=32)
     f.add_argument("--compressor", default="512,512,512", help="hidden widths (default 512,512,512)")
     f.add_argument("--decompressor", default="512", help="hidden widths (default 512)")
     f.add_argument("--no-fk", action="store_true", help="turn off the forward-kinematics loss terms")
-    f.add_argument("--contact-weight", type=float, default=1.0, help="weight of the contacts' loss (default 1.0; "
+    f.add_argument("--contact-weight", type=argtypes.non_negative, default=1.0, help="weight of the contacts' loss (default 1.0; "
                    "the reference 2.0)")
     f.add_argument("--rotation-loss", default="xy", choices=["xy", "full"],
                    help="character-space rotation loss on the two stored columns (default) or, as the reference, "
@@ -375,16 +385,16 @@ def _add_fit(sub) -> None:
     f.add_argument("--x-norm", default="matcher", choices=["matcher", "group"],
                    help="the decompressor's input x normalised as the matcher does, per-segment std divided by "
                         "the feature weights, as the reference (default), or by the per-segment std alone")
-    f.add_argument("--hard-fraction", type=float, default=0.25,
+    f.add_argument("--hard-fraction", type=argtypes.share, default=0.25,
                    help="share of each batch drawn in proportion to each window's squared worst joint error, "
                         "measured over the whole database every --hard-every iterations (default 0.25; 0: "
                         "uniform sampling, as the reference)")
-    f.add_argument("--hard-every", type=int, default=2000, help="iterations between error measurements (default 2000)")
+    f.add_argument("--hard-every", type=argtypes.positive_int, default=2000, help="iterations between error measurements (default 2000)")
     f.add_argument("--cross-clips", action="store_true",
                    help="let batch windows span two clips (the reference's sampling; default: inside one clip)")
     f.add_argument("--seed", type=int, default=1234)
-    f.add_argument("--threads", type=int, default=1, help="torch threads (default 1: fastest at batch 32)")
-    f.add_argument("--checkpoint-every", type=int, default=5000)
+    f.add_argument("--threads", type=argtypes.positive_int, default=1, help="torch threads (default 1: fastest at batch 32)")
+    f.add_argument("--checkpoint-every", type=argtypes.positive_int, default=5000)
     f.add_argument("--resume", help="checkpoint to continue from (up to --iterations in all)")
     f.add_argument("--no-plot", action="store_true", help="do not write loss.png")
     f.set_defaults(func=cmd_fit)
@@ -397,10 +407,10 @@ def _add_finetune(sub) -> None:
     q.add_argument("database", help=".npz from 'database'")
     q.add_argument("fit", help="the float fit's output folder (or its checkpoint.pt)")
     q.add_argument("--out", required=True, help="output folder")
-    q.add_argument("--iterations", type=int, default=10000)
-    q.add_argument("--lr", type=float, default=3e-5,
+    q.add_argument("--iterations", type=argtypes.positive_int, default=10000)
+    q.add_argument("--lr", type=argtypes.positive, default=3e-5,
                    help="learning rate (default 3e-5: measured better than 1e-4 from a trained fit)")
-    q.add_argument("--calibration", type=float, default=99.99, help="activation scale: this percentile of |input|")
+    q.add_argument("--calibration", type=argtypes.percentile, default=99.99, help="activation scale: this percentile of |input|")
     q.add_argument("--x-dtype", default="f32", choices=["f32", "f16", "i8"], help="train against x stored so")
     q.add_argument("--z-dtype", default="f32", choices=["f32", "f16", "i8", "i4"], help="train against z stored so")
     q.add_argument("--all-int8", action="store_true", help=ALL_INT8_HELP)
@@ -418,22 +428,22 @@ def _add_fit_extra(sub, verb: str) -> None:
     f.add_argument("--out", help="output folder (checkpoint.pt, loss.csv, loss.png, fit.json); required unless "
                    "--time-search" if not is_stepper else "output folder (checkpoint.pt, loss.csv, loss.png, "
                    "fit.json)", required=is_stepper)
-    f.add_argument("--iterations", type=int, default=40000, help="training iterations in all")
-    f.add_argument("--batch", type=int, default=32, help="windows (stepper) or queries (projector) per batch")
+    f.add_argument("--iterations", type=argtypes.positive_int, default=40000, help="training iterations in all")
+    f.add_argument("--batch", type=argtypes.positive_int, default=32, help="windows (stepper) or queries (projector) per batch")
     if is_stepper:
-        f.add_argument("--window", type=int, default=20, help="frames rolled out per window (inside one clip)")
-    f.add_argument("--lr", type=float, default=1e-3, help="AdamW learning rate")
-    f.add_argument("--weight-decay", type=float, default=1e-3, help="AdamW weight decay")
-    f.add_argument("--lr-decay", type=float, default=0.99, help="multiply the lr by this every --decay-every")
-    f.add_argument("--decay-every", type=int, default=1000, help="iterations between lr decays")
+        f.add_argument("--window", type=argtypes.positive_int, default=20, help="frames rolled out per window (inside one clip)")
+    f.add_argument("--lr", type=argtypes.positive, default=1e-3, help="AdamW learning rate")
+    f.add_argument("--weight-decay", type=argtypes.non_negative, default=1e-3, help="AdamW weight decay")
+    f.add_argument("--lr-decay", type=argtypes.decay, default=0.99, help="multiply the lr by this every --decay-every")
+    f.add_argument("--decay-every", type=argtypes.positive_int, default=1000, help="iterations between lr decays")
     f.add_argument("--hidden", default="512,512" if is_stepper else "512,512,512,512", help="hidden widths (ReLU)")
     f.add_argument("--seed", type=int, default=1234, help="seed of the initial weights and the batches")
-    f.add_argument("--threads", type=int, default=1, help="torch threads")
-    f.add_argument("--checkpoint-every", type=int, default=5000, help="iterations between checkpoints")
+    f.add_argument("--threads", type=argtypes.positive_int, default=1, help="torch threads")
+    f.add_argument("--checkpoint-every", type=argtypes.positive_int, default=5000, help="iterations between checkpoints")
     f.add_argument("--resume", help="checkpoint to continue from (up to --iterations in all)")
     f.add_argument("--no-plot", action="store_true", help="do not write loss.png")
     if not is_stepper:
-        f.add_argument("--time-search", type=int, default=0, metavar="BATCHES",
+        f.add_argument("--time-search", type=argtypes.count, default=0, metavar="BATCHES",
                        help="instead of training: time the exact nearest-neighbour search (torch) against sklearn's "
                             "BallTree on this many batches of noisy queries, print JSON (FIT is not read)")
     f.set_defaults(func=cmd_fit_extra)
@@ -461,7 +471,7 @@ def _add_export(sub) -> None:
                    help="int8 weights, int8 x and int8 z: with a latent of 24 ('fit --latent 24') the smallest file "
                         "that stays under 1.5 cm on the demo data (27.7x, 0.96 cm; "
                         "see bench/results/rate_distortion.md)")
-    e.add_argument("--calibration", type=float, default=99.99, help="PTQ activation scale: this percentile of |input|")
+    e.add_argument("--calibration", type=argtypes.percentile, default=99.99, help="PTQ activation scale: this percentile of |input|")
     e.add_argument("--all-int8", action="store_true", help=ALL_INT8_HELP)
     e.add_argument("--x-dtype", default="f32", choices=["f32", "f16", "i8"], help="storage of x in the database")
     e.add_argument("--z-dtype", default="f32", choices=["f32", "f16", "i8", "i4"], help="storage of z in the database")
@@ -475,7 +485,7 @@ def _add_quantise(sub) -> None:
                                    "queries' noise) likewise.")
     k.add_argument("model")
     k.add_argument("out")
-    k.add_argument("--calibration", type=float, default=99.99, help="activation scale: this percentile of |input|")
+    k.add_argument("--calibration", type=argtypes.percentile, default=99.99, help="activation scale: this percentile of |input|")
     k.add_argument("--all-int8", action="store_true", help=ALL_INT8_HELP)
     k.set_defaults(func=cmd_quantise)
 
@@ -488,7 +498,7 @@ def _add_evaluate(sub) -> None:
     v.add_argument("--json", action="store_true", help="print one JSON object")
     v.add_argument("--figure", help="also write a PNG of original vs reconstructed skeletons")
     v.add_argument("--joints-figure", help="also write a bar plot (PNG) of each joint's position and rotation error")
-    v.add_argument("--worst", type=int, default=0,
+    v.add_argument("--worst", type=argtypes.count, default=0,
                    help="list the N worst frames (clip, frame, joint, error) and each clip's max and p99.9 (default 0)")
     v.add_argument("--sliding", action="store_true",
                    help="also measure foot sliding: the toes' speed (cm/s) while the data says they are in contact")
@@ -503,7 +513,7 @@ def _add_evaluate_full(sub) -> None:
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     v.add_argument("model", help="model.lmm with a decompressor, a stepper and a projector")
     v.add_argument("raw", help="raw.lmm (x, y) of the same database")
-    v.add_argument("--every", type=int, default=30, help="start a rollout / a query at every K-th frame (default 30)")
+    v.add_argument("--every", type=argtypes.positive_int, default=30, help="start a rollout / a query at every K-th frame (default 30)")
     v.add_argument("--json", action="store_true", help="print one JSON object (keys below)")
     v.set_defaults(func=cmd_evaluate_full)
 

@@ -490,4 +490,14 @@ def from_bytes(data: bytes) -> ModelFile:
 
 
 def read(path) -> ModelFile:
-    return from_bytes(Path(path).read_bytes())
+    """The model file at `path`; a UserError naming it when it cannot be read or is not one (the
+    runtime's loader is the one that validates a file in full: `lmm verify`)."""
+    from .errors import UserError
+    try:
+        data = Path(path).read_bytes()
+    except OSError as e:
+        raise UserError(f"{path}: cannot read: {e.strerror}") from None
+    try:
+        return from_bytes(data)
+    except Exception as e:  # the FlatBuffers reader raises anything on a damaged buffer
+        raise UserError(f"{path}: not a readable lmm model ({type(e).__name__}: {e})") from None

@@ -253,6 +253,9 @@ def cmd_study(args) -> int:
     if not database.exists():
         raise UserError(f"{database}: no such database (build it with: lmm_train database --demo-takes --mirror "
                         f"--out {database})")
+    if args.width < max(NARROW):
+        raise UserError(f"--width {args.width}: at least {max(NARROW)} (the narrowest decompressor is a "
+                        f"{max(NARROW)}th of it)")
     name, schedule, flags = schedule_of(args)
     folder = name if name != "custom" else f"custom-{schedule[0]}"
     work = Path(args.work) / (folder if args.width == WIDTH else f"{folder}-w{args.width}")
@@ -287,6 +290,7 @@ def cmd_study(args) -> int:
 
 def add_verb(sub) -> None:
     import argparse
+    from . import argtypes
     s = sub.add_parser("study", help="the study's layer and FK experiments, in cm, bytes and microseconds",
                        description=__doc__, formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     s.add_argument("database", help=".npz from 'database' (./run study uses the demo's)")
@@ -295,15 +299,15 @@ def add_verb(sub) -> None:
     s.add_argument("--long", action="store_true",
                    help=f"the schedule for the record: {SCHEDULES['long'][0]} iterations per row (default "
                         f"{SCHEDULES['default'][0]})")
-    s.add_argument("--iterations", type=int, default=0, help="a custom schedule instead (tests)")
-    s.add_argument("--decay-every", type=int, default=0, help="with --iterations: lr decay interval "
+    s.add_argument("--iterations", type=argtypes.count, default=0, help="a custom schedule instead (tests)")
+    s.add_argument("--decay-every", type=argtypes.count, default=0, help="with --iterations: lr decay interval "
                    "(default iterations / 200)")
-    s.add_argument("--width", type=int, default=WIDTH, help="hidden width of the networks (tests: tiny); the "
+    s.add_argument("--width", type=argtypes.positive_int, default=WIDTH, help="hidden width of the networks (tests: tiny); the "
                    "narrower decompressors are a half and a quarter of it")
-    s.add_argument("--jobs", type=int, default=2, help="rows trained at a time (one torch thread each)")
+    s.add_argument("--jobs", type=argtypes.positive_int, default=2, help="rows trained at a time (one torch thread each)")
     s.add_argument("--row", help="train, export and evaluate this one row in this process, then stop")
     s.add_argument("--bench", help="lmm_bench_models: time every model (else the table has no times)")
-    s.add_argument("--bench-time", type=float, default=0.2, help="seconds per case and repetition (3 repetitions)")
+    s.add_argument("--bench-time", type=argtypes.positive, default=0.2, help="seconds per case and repetition (3 repetitions)")
     s.add_argument("--rebench", action="store_true", help="time again even where the work folder has times")
     s.add_argument("--lmm", help="the lmm tool (imports the reference decompressor for the Pareto plot)")
     s.add_argument("--holden", help="the reference implementation's decompressor.bin (Pareto plot)")
