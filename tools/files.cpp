@@ -15,6 +15,8 @@ bool same_file(const std::string& a, const std::string& b) {
 }
 
 bool read_file(const std::string& path, std::vector<std::uint8_t>* out) {
+  struct stat st;  // a FIFO or a device would block the read or never end it
+  if (::stat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode)) return false;
   std::FILE* f = std::fopen(path.c_str(), "rb");
   if (!f) return false;
   std::uint8_t buf[1 << 16];

@@ -12,7 +12,8 @@
 
 namespace lmm::tools {
 
-// Appends the whole file at `path` to `out`; false when it cannot be opened or read.
+// Appends the whole file at `path` to `out`; false when it cannot be opened or read, or is not
+// a regular file.
 bool read_file(const std::string& path, std::vector<std::uint8_t>* out);
 
 // Whether two paths are the same string or name the same existing file (a link, another

@@ -84,6 +84,8 @@ Result<Model> Model::load_file(const std::string& path, const LoadOptions& optio
     struct stat info {};
     if (::stat(path.c_str(), &info) != 0) return error(ErrorCode::IoError, path, "cannot open: ", std::strerror(errno));
     if (S_ISDIR(info.st_mode)) return error(ErrorCode::IoError, path, "is a directory, not a model file");
+    // A FIFO or a device would block the read or never end it.
+    if (!S_ISREG(info.st_mode)) return error(ErrorCode::IoError, path, "is not a regular file");
     std::FILE* f = std::fopen(path.c_str(), "rb");
     if (!f) return error(ErrorCode::IoError, path, "cannot open: ", std::strerror(errno));
     auto impl = std::make_unique<Impl>();

@@ -1,6 +1,7 @@
 // The loader on good and bad input: every failure is a Status with a message naming what is
 // wrong; nothing crashes (run under ASan/UBSan with ./run test --sanitize).
 #include <gtest/gtest.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cmath>
@@ -79,6 +80,11 @@ TEST(Format, MissingFileDirectoryAndEmptyFile) {
   expect_error(Model::load_file(empty), ErrorCode::Truncated, "empty");
   std::remove(empty.c_str());
   expect_error(load_bytes({}), ErrorCode::Truncated, "empty");
+  // A FIFO with no writer would block fopen for ever: refused before it is opened.
+  const std::string fifo = temp_path("fifo.lmm");
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  expect_error(Model::load_file(fifo), ErrorCode::IoError, "is not a regular file");
+  std::remove(fifo.c_str());
 }
 
 TEST(Format, WrongIdentifier) {
