@@ -211,3 +211,34 @@ def test_hard_windows_are_drawn_by_their_error(db, tmp_path):
     assert err[hard].mean() > 1.5 * err.mean()
     with pytest.raises(fit.UserError, match="hard-fraction"):
         fit.Trainer(db, fit.FitConfig(iterations=1, hard_fraction=1.0, **TINY), tmp_path, log=lambda m: None)
+
+
+def test_latents_of_a_killed_resumed_fit_come_from_its_checkpoint(db, tmp_path):
+    # A finished fit (latent.npy, fit.json at 20 iterations), then a resumed run killed after its
+    # checkpoint at 30: the latents must be the checkpoint's, not the first run's latent.npy.
+    out = tmp_path / "fit"
+    a = fit.Trainer(db, fit.FitConfig(iterations=20, **TINY), out, log=lambda m: None)
+    a.run()
+    np.save(out / "latent.npy", a.encode_all())
+    fit.write_summary(out, {"iterations": a.iteration})
+    ck, z = fit.fit_latents(db, out)
+    np.testing.assert_array_equal(z, np.load(out / "latent.npy"))
+    b = fit.Trainer(db, fit.FitConfig(iterations=30, **TINY), out, log=lambda m: None)
+    b.resume(out / "checkpoint.pt")
+    b.run()  # checkpoint at 30; "killed" before latent.npy and fit.json are rewritten
+    logs = []
+    ck, z = fit.fit_latents(db, out, log=logs.append)
+    assert ck["iteration"] == 30 and "from another run" in logs[0]
+    np.testing.assert_allclose(z, b.encode_all(), rtol=0, atol=1e-6)
+    assert not np.allclose(z, np.load(out / "latent.npy"))
+
+
+def test_a_model_file_given_as_a_checkpoint_is_a_clear_error(tmp_path):
+    from lmm_train import testmodel
+    from lmm_train.errors import UserError
+    path = tmp_path / "m.lmm"
+    lmmfile.write(path, testmodel.random_model(joints=4, z_size=3, hidden=(8,), seed=1))
+    with pytest.raises(UserError, match="m.lmm: not a checkpoint of the trainer"):
+        fit.load_checkpoint(path)
+    with pytest.raises(UserError, match="cannot read checkpoint"):
+        fit.load_checkpoint(tmp_path / "none.pt")

@@ -424,9 +424,15 @@ class Trainer:
 def load_checkpoint(path):
     import torch
     try:
-        return torch.load(path)
-    except (OSError, RuntimeError) as e:
-        raise UserError(f"{path}: cannot read checkpoint ({e})") from None
+        ck = torch.load(path)
+    except OSError as e:
+        raise UserError(f"{path}: cannot read checkpoint ({e.strerror})") from None
+    except Exception as e:  # torch raises many kinds (pickle, zip, runtime) for a file that is not one
+        raise UserError(f"{path}: not a checkpoint of the trainer ({type(e).__name__}: "
+                        f"{str(e).splitlines()[0] if str(e) else ''})") from None
+    if not isinstance(ck, dict) or "iteration" not in ck:
+        raise UserError(f"{path}: not a checkpoint of the trainer")
+    return ck
 
 
 def checkpoint_path(fit) -> Path:
@@ -444,15 +450,36 @@ def fit_latents(db: Database, fit, log=print) -> tuple:
     if ck["names"] != db.names:
         raise UserError(f"{fit} was trained on another skeleton than the database")
     latent_path = path.parent / "latent.npy"
-    if latent_path.exists():
+    if latents_match(path.parent, ck):
         z = np.load(latent_path)
     else:
+        if ck.get("qat"):
+            raise UserError(f"{latent_path}: missing, or from another run than {path} (iteration {ck['iteration']}); "
+                            "run finetune again")
+        if latent_path.exists():
+            log(f"{latent_path} is from another run than {path} (iteration {ck['iteration']}, a killed or resumed "
+                "fit?): computing the latents from the checkpoint's compressor")
         trainer = Trainer(db, FitConfig(**ck["config"]), path.parent, log=log)
         trainer.resume(path)
         z = trainer.encode_all()
     if z.shape[0] != db.frames:
         raise UserError(f"{latent_path} has {z.shape[0]} latents for {db.frames} frames of the database")
     return ck, z.astype(np.float32)
+
+
+def latents_match(folder: Path, ck: dict) -> bool:
+    """Whether FOLDER/latent.npy came from this checkpoint: fit and finetune write it, then
+    fit.json with the same iteration count, once training ends; a later (resumed, killed) run's
+    checkpoint has another count. A latent.npy without a fit.json (written by hand) is taken."""
+    folder = Path(folder)
+    if not (folder / "latent.npy").exists():
+        return False
+    if not (folder / "fit.json").exists():
+        return True
+    try:
+        return json.loads((folder / "fit.json").read_text()).get("iterations") == ck["iteration"]
+    except (OSError, ValueError):
+        return False
 
 
 def write_summary(out: Path, info: dict) -> None:
