@@ -2,6 +2,8 @@
 #pragma once
 
 #include <cmath>
+#include <cstddef>
+#include <cstdint>
 #include <cstdio>
 #include <string>
 #include <vector>
@@ -73,9 +75,38 @@ class Json {
       out_ += ": ";
     }
   }
+  // The length of the valid UTF-8 sequence at s[i], 0 if it is not one (a stray continuation
+  // byte, a truncated or overlong sequence, a surrogate, beyond U+10FFFF).
+  static std::size_t utf8_length(const std::string& s, std::size_t i) {
+    const auto b = [&](std::size_t k) { return static_cast<unsigned char>(s[k]); };
+    const unsigned char c = b(i);
+    const std::size_t n = c < 0x80 ? 1 : (c >> 5) == 0x6 ? 2 : (c >> 4) == 0xE ? 3 : (c >> 3) == 0x1E ? 4 : 0;
+    if (n <= 1 || i + n > s.size()) return n == 1 ? 1 : 0;
+    std::uint32_t cp = c & (0x7F >> n);
+    for (std::size_t k = 1; k < n; ++k) {
+      if ((b(i + k) & 0xC0) != 0x80) return 0;
+      cp = (cp << 6) | (b(i + k) & 0x3F);
+    }
+    const std::uint32_t least[] = {0, 0, 0x80, 0x800, 0x10000};
+    if (cp < least[n] || cp > 0x10FFFF || (cp >= 0xD800 && cp <= 0xDFFF)) return 0;
+    return n;
+  }
+  // A JSON string of `s`; bytes that are not UTF-8 (a name from a damaged file) become U+FFFD.
   void quote(const std::string& s) {
     out_ += '"';
-    for (char c : s) {
+    for (std::size_t i = 0; i < s.size();) {
+      const std::size_t n = utf8_length(s, i);
+      if (n == 0) {
+        out_ += "\\ufffd";
+        ++i;
+        continue;
+      }
+      if (n > 1) {
+        out_.append(s, i, n);
+        i += n;
+        continue;
+      }
+      const char c = s[i++];
       switch (c) {
         case '"': out_ += "\\\""; break;
         case '\\': out_ += "\\\\"; break;

@@ -39,3 +39,20 @@ def test_import_holden_refuses_to_write_over_its_input(tmp_path, run_lmm):
     src.write_bytes(b"\0" * 64)
     r = run_lmm("import-holden", src, src, check=False)
     assert r.returncode == 2 and "refusing to overwrite" in r.stderr and src.read_bytes() == b"\0" * 64
+
+
+def test_info_json_escapes_names_that_are_not_utf8(tmp_path, run_lmm):
+    import json
+    path = _model(tmp_path)
+    m = lmmfile.read(path)
+    name = m.skeleton.names[1].encode()
+    data = bytearray(path.read_bytes())
+    k = data.find(name)
+    assert k > 0
+    data[k] = 0xFF  # a byte no UTF-8 text holds
+    data[k + 1:k + 3] = b"\xe2\x82"  # and a truncated three-byte sequence
+    bad = tmp_path / "bad.lmm"
+    bad.write_bytes(bytes(data))
+    r = run_lmm("info", "--json", bad)
+    names = json.loads(r.stdout)["skeleton"]["names"]  # valid JSON, each bad byte as U+FFFD
+    assert names[1] == "\ufffd\ufffd\ufffd" + m.skeleton.names[1][3:] and names[2] == m.skeleton.names[2]
