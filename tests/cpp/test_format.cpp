@@ -317,7 +317,8 @@ TEST(Format, BoundsOfASaneModel) {
 
   s = small_spec();
   for (int i = 0; i < 4097; ++i) s.x_segments.push_back({"extra" + std::to_string(i), 0, 0});
-  expect_error(load_spec(s), ErrorCode::InvalidModel, "x layout: has " + std::to_string(4097 + small_spec().x_segments.size()) + " segments, at most 4096");
+  expect_error(load_spec(s), ErrorCode::InvalidModel,
+               "x layout: has " + std::to_string(4097 + small_spec().x_segments.size()) + " segments, at most 4096");
 
   s = small_spec();  // a hidden layer of 70,000: its int8 dot products could overflow int32
   tools::LayerSpec& wide = s.networks[0].layers[0];
@@ -325,7 +326,8 @@ TEST(Format, BoundsOfASaneModel) {
   wide.weight.rows = 70000;
   wide.weight.f32.assign(std::size_t(70000) * wide.inputs, 0.0f);
   wide.bias.assign(70000, 0.0f);
-  expect_error(load_spec(s), ErrorCode::InvalidModel, "decompressor layer 1: has 30 inputs and 70000 outputs, at most 65536");
+  expect_error(load_spec(s), ErrorCode::InvalidModel,
+               "decompressor layer 1: has 30 inputs and 70000 outputs, at most 65536");
 
   s = small_spec();
   const tools::LayerSpec square = [] {

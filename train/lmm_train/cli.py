@@ -34,7 +34,8 @@ def build_parser() -> argparse.ArgumentParser:
     r = sub.add_parser("random-model", help="write a model with random weights (for tests)",
                        description="Write a decompressor with random weights of the given sizes.")
     r.add_argument("out", help="output .lmm path")
-    r.add_argument("--joints", type=argtypes.positive_int, default=23, help="skeleton joints incl. the simulation bone (default 23)")
+    r.add_argument("--joints", type=argtypes.positive_int, default=23,
+                   help="skeleton joints incl. the simulation bone (default 23)")
     r.add_argument("--z", type=argtypes.positive_int, default=32, help="latent size (default 32)")
     r.add_argument("--hidden", default="512", help="comma-separated hidden widths (default 512)")
     r.add_argument("--frames", type=argtypes.count, default=0, help="random database frames (default none)")

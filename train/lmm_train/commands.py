@@ -366,12 +366,14 @@ def _add_fit(sub) -> None:
     f.add_argument("--lr", type=argtypes.positive, default=1e-3)
     f.add_argument("--weight-decay", type=argtypes.non_negative, default=1e-3)
     f.add_argument("--lr-decay", type=argtypes.decay, default=0.99, help="multiply the lr by this every --decay-every")
-    f.add_argument("--decay-every", type=argtypes.positive_int, default=1000, help="iterations between lr decays (default 1000)")
+    f.add_argument("--decay-every", type=argtypes.positive_int, default=1000,
+                   help="iterations between lr decays (default 1000)")
     f.add_argument("--latent", type=argtypes.positive_int, default=32)
     f.add_argument("--compressor", default="512,512,512", help="hidden widths (default 512,512,512)")
     f.add_argument("--decompressor", default="512", help="hidden widths (default 512)")
     f.add_argument("--no-fk", action="store_true", help="turn off the forward-kinematics loss terms")
-    f.add_argument("--contact-weight", type=argtypes.non_negative, default=1.0, help="weight of the contacts' loss (default 1.0; "
+    f.add_argument("--contact-weight", type=argtypes.non_negative, default=1.0,
+                   help="weight of the contacts' loss (default 1.0; "
                    "the reference 2.0)")
     f.add_argument("--rotation-loss", default="xy", choices=["xy", "full"],
                    help="character-space rotation loss on the two stored columns (default) or, as the reference, "
@@ -389,11 +391,13 @@ def _add_fit(sub) -> None:
                    help="share of each batch drawn in proportion to each window's squared worst joint error, "
                         "measured over the whole database every --hard-every iterations (default 0.25; 0: "
                         "uniform sampling, as the reference)")
-    f.add_argument("--hard-every", type=argtypes.positive_int, default=2000, help="iterations between error measurements (default 2000)")
+    f.add_argument("--hard-every", type=argtypes.positive_int, default=2000,
+                   help="iterations between error measurements (default 2000)")
     f.add_argument("--cross-clips", action="store_true",
                    help="let batch windows span two clips (the reference's sampling; default: inside one clip)")
     f.add_argument("--seed", type=int, default=1234)
-    f.add_argument("--threads", type=argtypes.positive_int, default=1, help="torch threads (default 1: fastest at batch 32)")
+    f.add_argument("--threads", type=argtypes.positive_int, default=1,
+                   help="torch threads (default 1: fastest at batch 32)")
     f.add_argument("--checkpoint-every", type=argtypes.positive_int, default=5000)
     f.add_argument("--resume", help="checkpoint to continue from (up to --iterations in all)")
     f.add_argument("--no-plot", action="store_true", help="do not write loss.png")
@@ -410,7 +414,8 @@ def _add_finetune(sub) -> None:
     q.add_argument("--iterations", type=argtypes.positive_int, default=10000)
     q.add_argument("--lr", type=argtypes.positive, default=3e-5,
                    help="learning rate (default 3e-5: measured better than 1e-4 from a trained fit)")
-    q.add_argument("--calibration", type=argtypes.percentile, default=99.99, help="activation scale: this percentile of |input|")
+    q.add_argument("--calibration", type=argtypes.percentile, default=99.99,
+                   help="activation scale: this percentile of |input|")
     q.add_argument("--x-dtype", default="f32", choices=["f32", "f16", "i8"], help="train against x stored so")
     q.add_argument("--z-dtype", default="f32", choices=["f32", "f16", "i8", "i4"], help="train against z stored so")
     q.add_argument("--all-int8", action="store_true", help=ALL_INT8_HELP)
@@ -429,9 +434,11 @@ def _add_fit_extra(sub, verb: str) -> None:
                    "--time-search" if not is_stepper else "output folder (checkpoint.pt, loss.csv, loss.png, "
                    "fit.json)", required=is_stepper)
     f.add_argument("--iterations", type=argtypes.positive_int, default=40000, help="training iterations in all")
-    f.add_argument("--batch", type=argtypes.positive_int, default=32, help="windows (stepper) or queries (projector) per batch")
+    f.add_argument("--batch", type=argtypes.positive_int, default=32,
+                   help="windows (stepper) or queries (projector) per batch")
     if is_stepper:
-        f.add_argument("--window", type=argtypes.positive_int, default=20, help="frames rolled out per window (inside one clip)")
+        f.add_argument("--window", type=argtypes.positive_int, default=20,
+                       help="frames rolled out per window (inside one clip)")
     f.add_argument("--lr", type=argtypes.positive, default=1e-3, help="AdamW learning rate")
     f.add_argument("--weight-decay", type=argtypes.non_negative, default=1e-3, help="AdamW weight decay")
     f.add_argument("--lr-decay", type=argtypes.decay, default=0.99, help="multiply the lr by this every --decay-every")
@@ -439,7 +446,8 @@ def _add_fit_extra(sub, verb: str) -> None:
     f.add_argument("--hidden", default="512,512" if is_stepper else "512,512,512,512", help="hidden widths (ReLU)")
     f.add_argument("--seed", type=int, default=1234, help="seed of the initial weights and the batches")
     f.add_argument("--threads", type=argtypes.positive_int, default=1, help="torch threads")
-    f.add_argument("--checkpoint-every", type=argtypes.positive_int, default=5000, help="iterations between checkpoints")
+    f.add_argument("--checkpoint-every", type=argtypes.positive_int, default=5000,
+                   help="iterations between checkpoints")
     f.add_argument("--resume", help="checkpoint to continue from (up to --iterations in all)")
     f.add_argument("--no-plot", action="store_true", help="do not write loss.png")
     if not is_stepper:
@@ -471,7 +479,8 @@ def _add_export(sub) -> None:
                    help="int8 weights, int8 x and int8 z: with a latent of 24 ('fit --latent 24') the smallest file "
                         "that stays under 1.5 cm on the demo data (27.7x, 0.96 cm; "
                         "see bench/results/rate_distortion.md)")
-    e.add_argument("--calibration", type=argtypes.percentile, default=99.99, help="PTQ activation scale: this percentile of |input|")
+    e.add_argument("--calibration", type=argtypes.percentile, default=99.99,
+                   help="PTQ activation scale: this percentile of |input|")
     e.add_argument("--all-int8", action="store_true", help=ALL_INT8_HELP)
     e.add_argument("--x-dtype", default="f32", choices=["f32", "f16", "i8"], help="storage of x in the database")
     e.add_argument("--z-dtype", default="f32", choices=["f32", "f16", "i8", "i4"], help="storage of z in the database")
@@ -485,7 +494,8 @@ def _add_quantise(sub) -> None:
                                    "queries' noise) likewise.")
     k.add_argument("model")
     k.add_argument("out")
-    k.add_argument("--calibration", type=argtypes.percentile, default=99.99, help="activation scale: this percentile of |input|")
+    k.add_argument("--calibration", type=argtypes.percentile, default=99.99,
+                   help="activation scale: this percentile of |input|")
     k.add_argument("--all-int8", action="store_true", help=ALL_INT8_HELP)
     k.set_defaults(func=cmd_quantise)
 
@@ -513,7 +523,8 @@ def _add_evaluate_full(sub) -> None:
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     v.add_argument("model", help="model.lmm with a decompressor, a stepper and a projector")
     v.add_argument("raw", help="raw.lmm (x, y) of the same database")
-    v.add_argument("--every", type=argtypes.positive_int, default=30, help="start a rollout / a query at every K-th frame (default 30)")
+    v.add_argument("--every", type=argtypes.positive_int, default=30,
+                   help="start a rollout / a query at every K-th frame (default 30)")
     v.add_argument("--json", action="store_true", help="print one JSON object (keys below)")
     v.set_defaults(func=cmd_evaluate_full)
 

@@ -302,12 +302,15 @@ def add_verb(sub) -> None:
     s.add_argument("--iterations", type=argtypes.count, default=0, help="a custom schedule instead (tests)")
     s.add_argument("--decay-every", type=argtypes.count, default=0, help="with --iterations: lr decay interval "
                    "(default iterations / 200)")
-    s.add_argument("--width", type=argtypes.positive_int, default=WIDTH, help="hidden width of the networks (tests: tiny); the "
+    s.add_argument("--width", type=argtypes.positive_int, default=WIDTH,
+                   help="hidden width of the networks (tests: tiny); the "
                    "narrower decompressors are a half and a quarter of it")
-    s.add_argument("--jobs", type=argtypes.positive_int, default=2, help="rows trained at a time (one torch thread each)")
+    s.add_argument("--jobs", type=argtypes.positive_int, default=2,
+                   help="rows trained at a time (one torch thread each)")
     s.add_argument("--row", help="train, export and evaluate this one row in this process, then stop")
     s.add_argument("--bench", help="lmm_bench_models: time every model (else the table has no times)")
-    s.add_argument("--bench-time", type=argtypes.positive, default=0.2, help="seconds per case and repetition (3 repetitions)")
+    s.add_argument("--bench-time", type=argtypes.positive, default=0.2,
+                   help="seconds per case and repetition (3 repetitions)")
     s.add_argument("--rebench", action="store_true", help="time again even where the work folder has times")
     s.add_argument("--lmm", help="the lmm tool (imports the reference decompressor for the Pareto plot)")
     s.add_argument("--holden", help="the reference implementation's decompressor.bin (Pareto plot)")

@@ -236,7 +236,8 @@ def findings(rows: list, results: dict, timings, spread: dict, best) -> list:
                          f"({beyond(a, b, lim[m])} the seed spread)")
 
         def seeds(n):
-            return f"{n}: {spread['bases'][n]['mean cm']['seeds']} seeds" if n in spread["bases"] else f"{n}: one seed"
+            k = spread["bases"][n]["mean cm"]["seeds"] if n in spread["bases"] else 1
+            return f"{n}: {k} seeds" if k > 1 else f"{n}: one seed"
         out.append(f"**Forward kinematics in the loss, {on}** ({seeds(on)}, {seeds(off)}; the loss without FK "
                    "lacks the FK terms, so the losses do not compare): " + "; ".join(parts) + ".")
     t = (timings or {}).get("times", {})
@@ -259,6 +260,14 @@ def findings(rows: list, results: dict, timings, spread: dict, best) -> list:
                 tt = t.get(label(r.name, v), {})
                 if "single_ns" in tt:
                     cands.append((tt["single_ns"], results[r.name][v]["mean_joint_error_cm"], r.name, v))
+        cost = fixed_cost(rows, results, t)
+        if cost:
+            out.append("**What a pose costs besides the layers.** A line through the single-pose times of "
+                       + ", ".join(cost["rows"]) + " against their multiply-adds: "
+                       + "; ".join(f"{v}: {c['fixed_ns']:,.0f} ns fixed + {c['ns_per_kmac']:.2f} ns per 1,000 "
+                                   f"multiply-adds" for v, c in cost["variants"].items())
+                       + ". The fixed part (fetching and dequantising x and z, normalising, scaling 338 outputs, "
+                         "the calls) is what a narrower network cannot remove.")
         hits = [c for c in cands if c[0] <= MOONSHOT_NS and c[1] <= MOONSHOT_CM]
         if hits:
             h = min(hits)
@@ -272,6 +281,32 @@ def findings(rows: list, results: dict, timings, spread: dict, best) -> list:
                 msg += f"; the fastest under {MOONSHOT_CM} cm, {good[2]} ({good[3]}), {good[0]:,.0f} ns"
             out.append(msg + ".")
     return out
+
+
+def macs(model_path: str) -> int:
+    """The decompressor's multiply-adds per pose (every layer's inputs x outputs)."""
+    from . import lmmfile
+    net = lmmfile.read(model_path).network("decompressor")
+    return int(sum(l.weight.rows * l.weight.cols for l in net.layers))
+
+
+def fixed_cost(rows: list, results: dict, times: dict) -> dict | None:
+    """Least squares of single-pose time against multiply-adds over the rows that differ only in
+    the decompressor's width (the narrow rows and c5d3): the intercept is the cost per pose that
+    does not shrink with the network."""
+    same = [r for r in rows if r.name in results and (r.group == "narrow" or r.name == "c5d3")]
+    if len(same) < 2:
+        return None
+    out = {"rows": [r.name for r in same], "variants": {}}
+    for v in study.VARIANTS:
+        pts = [(macs(results[r.name][v]["model"]), times.get(label(r.name, v), {}).get("single_ns")) for r in same]
+        pts = [(m, ns) for m, ns in pts if ns is not None]
+        if len(pts) < 2:
+            continue
+        slope, intercept = np.polyfit([m for m, _ in pts], [ns for _, ns in pts], 1)
+        out["variants"][v] = {"fixed_ns": float(intercept), "ns_per_kmac": float(slope * 1000.0),
+                              "points": [{"macs": m, "ns": ns} for m, ns in pts]}
+    return out if out["variants"] else None
 
 
 def _fk_frames(y_true: np.ndarray, joints: int, clips: list) -> list:
@@ -397,7 +432,9 @@ def write(out: Path, work: Path, database: Path, schedule_name: str, schedule: t
                                                          "decay_every": schedule[1]},
                                             "database": database.name, "machine": machine(),
                                             "date": time.strftime("%Y-%m-%d"), "best": best, "rows": slim,
-                                            "seed_spread": spread, "timings": timings, "findings": caption},
+                                            "seed_spread": spread, "timings": timings, "findings": caption,
+                                            "fixed_cost": fixed_cost(rows, results, timings["times"]) if timings
+                                            else None},
                                            indent=1))
     log(f"study: {out / 'study.md'}, study.json, " + ", ".join(pngs))
 
