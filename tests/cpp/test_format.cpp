@@ -312,7 +312,7 @@ TEST(Format, BoundsOfASaneModel) {
   s.names.resize(4097, "j");
   s.parents.assign(4097, 0);
   s.parents[0] = -1;
-  s.offsets.assign(4097 * 3, 0.0f);
+  s.offsets.assign(std::size_t{4097} * 3, 0.0f);
   expect_error(load_spec(s), ErrorCode::InvalidModel, "skeleton: has 4097 joints, at most 4096");
 
   s = small_spec();
