@@ -141,7 +141,9 @@ def pareto(points: list, raw_ns, reference, target: tuple, out_png) -> None:
     marks = {"f32": ("s", "0.55", "float32"), "int8": ("o", "tab:blue", "int8 (first layer float32)"),
              "int8all": ("^", "tab:red", "all-int8")}
     fig, ax = plt.subplots(figsize=(9, 6))
-    ax.fill_between([1e1, target[0]], 0, target[1], color="tab:green", alpha=0.15,
+    xs = [p["ns"] for p in points] + ([raw_ns] if raw_ns else []) + ([reference[0]] if reference else [])
+    left = min(xs + [target[0]]) / 2
+    ax.fill_between([left, target[0]], 0, target[1], color="tab:green", alpha=0.15,
                     label=f"target: <= {target[0] / 1000:g} us at <= {target[1]:g} cm")
     for v, (m, c, lab) in marks.items():
         pv = [p for p in points if p["variant"] == v]
@@ -155,11 +157,12 @@ def pareto(points: list, raw_ns, reference, target: tuple, out_png) -> None:
         ax.scatter([reference[0]], [reference[1]], marker="D", color="tab:purple", zorder=3,
                    label="reference LMM decompressor, float32 (its own data's error)")
     ax.set_xscale("log")
+    ax.set_xlim(left, max(xs) * 1.5)
     ax.set_xlabel("time per pose, single pose, best kernel path (ns)")
     ax.set_ylabel("mean joint position error (cm)")
     ax.set_ylim(bottom=-0.05)
     ax.grid(alpha=0.3, which="both")
-    ax.legend(fontsize=7, loc="upper right")
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.12), ncol=3)
     ax.set_title("The study's rows: speed against fidelity", fontsize=10)
     fig.tight_layout()
     fig.savefig(out_png, dpi=110)
