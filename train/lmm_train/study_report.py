@@ -435,7 +435,7 @@ def write(out: Path, work: Path, database: Path, schedule_name: str, schedule: t
                                             "seed_spread": spread, "timings": timings, "findings": caption,
                                             "fixed_cost": fixed_cost(rows, results, timings["times"]) if timings
                                             else None},
-                                           indent=1))
+                                           indent=1) + "\n")
     log(f"study: {out / 'study.md'}, study.json, " + ", ".join(pngs))
 
 
