@@ -94,7 +94,7 @@ step "5/6 compare (runtime, C++)"
 # The same figures from the runtime's own decode (tests/python/test_compare.py holds the two equal).
 "$LMM_BIN" compare "$OUT/model.lmm" "$OUT/raw.lmm" --json --worst 10 > "$OUT/compare.json"
 "$LMM_BIN" compare "$OUT/model.lmm" "$OUT/raw.lmm" > "$OUT/compare.txt"
-head -4 "$OUT/compare.txt"
+head -5 "$OUT/compare.txt"
 step "int8: post-training quantisation of the same decompressor (first layer kept float32; --all-int8 for all)"
 "$PY" -m lmm_train quantise "$OUT/model.lmm" "$OUT/model_int8.lmm"
 "$LMM_BIN" compare "$OUT/model_int8.lmm" "$OUT/raw.lmm" --json > "$OUT/compare_int8.json"

@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "commands.h"
@@ -230,6 +231,39 @@ std::vector<ClipStats> per_clip(const Errors& e, const std::vector<Clip>& clips)
   return out;
 }
 
+// Joints of the skeleton's 1..J-1 with their mean / p99 / max position error over every frame:
+// the end effectors (the leaves, which no joint has as its parent: hands, toes, head) and the
+// rest, as the trainer's evaluate groups them.
+struct JointGroup {
+  std::vector<std::size_t> joints;
+  double mean_cm = 0, p99_cm = 0, max_cm = 0;
+};
+
+JointGroup joint_group(const Errors& e, std::vector<std::size_t> joints) {
+  JointGroup g;
+  g.joints = std::move(joints);
+  std::vector<float> v;
+  v.reserve(e.frames * g.joints.size());
+  for (std::size_t f = 0; f < e.frames; ++f)
+    for (std::size_t j : g.joints) v.push_back(e.position_cm[f * e.joints + j - 1]);
+  if (!v.empty()) {
+    g.mean_cm = mean(v);
+    g.p99_cm = percentile(v, 99);
+    g.max_cm = *std::max_element(v.begin(), v.end());
+  }
+  return g;
+}
+
+// (end effectors, the other joints) of a skeleton's parents.
+std::pair<std::vector<std::size_t>, std::vector<std::size_t>> leaves_and_rest(const std::vector<int>& parents) {
+  std::vector<bool> has_child(parents.size(), false);
+  for (int p : parents)
+    if (p >= 0) has_child[std::size_t(p)] = true;
+  std::pair<std::vector<std::size_t>, std::vector<std::size_t>> out;
+  for (std::size_t j = 1; j < parents.size(); ++j) (has_child[j] ? out.second : out.first).push_back(j);
+  return out;
+}
+
 // Everything `compare` prints, keyed as the trainer's `evaluate --json`.
 struct Report {
   std::size_t frames = 0, joints = 0;
@@ -239,6 +273,7 @@ struct Report {
   std::string x_dtype, z_dtype, weights_dtype, kernel_path;
   std::vector<std::string> names;  // joints 0..J-1
   std::vector<JointStats> joints_stats;
+  JointGroup end_effectors, other_joints;
   bool tail = false;
   std::vector<WorstFrame> worst;
   std::vector<ClipStats> clips;
@@ -266,6 +301,9 @@ Report summarise(const Model& model, const Model& raw, const Errors& e, std::siz
   r.kernel_path = kernel_path_name(model.kernel_path());
   r.names = model.skeleton().names;
   r.joints_stats = per_joint(e);
+  const auto [ends, rest] = leaves_and_rest(model.skeleton().parents);
+  r.end_effectors = joint_group(e, ends);
+  r.other_joints = joint_group(e, rest);
   r.tail = worst > 0;
   if (r.tail) {
     r.worst = worst_frames(e, db.clips, worst);
@@ -303,6 +341,12 @@ void print_json(const Report& r) {
     j.value("max_cm", s.max_cm).value("mean_deg", s.mean_deg).value("p99_deg", s.p99_deg).end_object();
   }
   j.end_array();
+  for (const auto& [key, g] : {std::pair<const char*, const JointGroup*>{"end_effectors", &r.end_effectors},
+                               std::pair<const char*, const JointGroup*>{"other_joints", &r.other_joints}}) {
+    j.begin_object(key).begin_array("joints");
+    for (std::size_t joint : g->joints) j.value(nullptr, r.names[joint]);
+    j.end_array().value("mean_cm", g->mean_cm).value("p99_cm", g->p99_cm).value("max_cm", g->max_cm).end_object();
+  }
   if (r.tail) {
     j.begin_array("worst_frames");
     for (const WorstFrame& w : r.worst) {
@@ -326,6 +370,11 @@ void print_text(const Report& r) {
   std::printf("joint error (cm): mean %.4f, p95 %.4f, p99 %.4f, p99.9 %.4f, max %.4f\n", r.mean_cm, r.p95_cm, r.p99_cm,
               r.p999_cm, r.max_cm);
   std::printf("rotation error (deg): mean %.4f, p99 %.4f\n", r.mean_deg, r.p99_deg);
+  std::printf(
+      "end effectors (the skeleton's leaves) (cm): mean %.4f, p99 %.4f, max %.4f; other joints: mean %.4f, "
+      "p99 %.4f, max %.4f\n",
+      r.end_effectors.mean_cm, r.end_effectors.p99_cm, r.end_effectors.max_cm, r.other_joints.mean_cm,
+      r.other_joints.p99_cm, r.other_joints.max_cm);
   std::printf("bytes: raw %.0f, compressed %.0f (model %.0f + database %.0f), ratio %.3f\n", r.bytes.raw_bytes,
               r.bytes.compressed_bytes(), r.bytes.model_bytes, r.bytes.database_bytes, r.bytes.ratio());
   std::size_t width = 5;
