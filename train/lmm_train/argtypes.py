@@ -17,57 +17,24 @@ def _number(text: str, kind):
     return v
 
 
-def positive_int(text: str) -> int:
-    v = _number(text, int)
-    if v <= 0:
-        raise argparse.ArgumentTypeError(f"{v}: expected a positive integer")
-    return v
+def _checked(kind, ok, expected: str):
+    """An argparse type: `text` as `kind`, refused unless ok(value)."""
+    def parse(text: str):
+        v = _number(text, kind)
+        if not ok(v):
+            raise argparse.ArgumentTypeError(f"{text}: expected {expected}")
+        return v
+    return parse
 
 
-def count(text: str) -> int:
-    """An integer >= 0."""
-    v = _number(text, int)
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"{v}: expected 0 or more")
-    return v
-
-
-def positive(text: str) -> float:
-    v = _number(text, float)
-    if v <= 0:
-        raise argparse.ArgumentTypeError(f"{v:g}: expected a positive number")
-    return v
-
-
-def non_negative(text: str) -> float:
-    v = _number(text, float)
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"{v:g}: expected 0 or more")
-    return v
-
-
-def decay(text: str) -> float:
-    """A learning-rate factor in (0, 1]."""
-    v = _number(text, float)
-    if not 0 < v <= 1:
-        raise argparse.ArgumentTypeError(f"{v:g}: expected a factor in (0, 1]")
-    return v
-
-
-def share(text: str) -> float:
-    """A share in [0, 1)."""
-    v = _number(text, float)
-    if not 0 <= v < 1:
-        raise argparse.ArgumentTypeError(f"{v:g}: expected a share in [0, 1)")
-    return v
-
-
-def percentile(text: str) -> float:
-    """A calibration percentile in (50, 100]: below the median an activation scale clips most values."""
-    v = _number(text, float)
-    if not 50 < v <= 100:
-        raise argparse.ArgumentTypeError(f"{v:g}: expected a percentile in (50, 100]")
-    return v
+positive_int = _checked(int, lambda v: v > 0, "a positive integer")
+count = _checked(int, lambda v: v >= 0, "0 or more")
+positive = _checked(float, lambda v: v > 0, "a positive number")
+non_negative = _checked(float, lambda v: v >= 0, "0 or more")
+decay = _checked(float, lambda v: 0 < v <= 1, "a factor in (0, 1]")  # a learning-rate factor
+share = _checked(float, lambda v: 0 <= v < 1, "a share in [0, 1)")
+# A calibration percentile: below the median an activation scale would clip most values.
+percentile = _checked(float, lambda v: 50 < v <= 100, "a percentile in (50, 100]")
 
 
 def fps(text: str):
