@@ -25,13 +25,12 @@ Workspace::Workspace(const Model& model, std::size_t max_batch) noexcept {
   }
   if (max_batch == 0) return;
   // Per row: the input, two activation buffers (floats) and the quantised activations (bytes);
-  // a max_batch whose buffers cannot be addressed leaves the workspace empty.
+  // once: the indices and alignment slack. A max_batch whose buffers cannot be addressed (with
+  // room left to round up to the alignment) leaves the workspace empty.
   const std::size_t per_row = (inputs + 2 * width) * sizeof(float) + width;
-  const std::size_t fixed = width * sizeof(std::uint32_t) + 5 * detail::kAlignment;
-  if (max_batch > (std::numeric_limits<std::size_t>::max() - fixed) / per_row) return;
-  const std::size_t floats = max_batch * (inputs + 2 * width);
-  const std::size_t bytes =
-      floats * sizeof(float) + width * sizeof(std::uint32_t) + max_batch * width + 4 * detail::kAlignment;
+  const std::size_t fixed = width * sizeof(std::uint32_t) + 4 * detail::kAlignment;
+  if (max_batch > (std::numeric_limits<std::size_t>::max() - fixed - detail::kAlignment) / per_row) return;
+  const std::size_t bytes = max_batch * per_row + fixed;
   void* memory = std::aligned_alloc(detail::kAlignment,
                                     (bytes + detail::kAlignment - 1) / detail::kAlignment * detail::kAlignment);
   if (!memory) return;

@@ -65,8 +65,6 @@ def cmd_fit(args) -> int:
                         x_norm=args.x_norm, cross_clips=args.cross_clips, hard_fraction=args.hard_fraction,
                         hard_every=args.hard_every,
                         log_every=min(fit.FitConfig.log_every, max(args.iterations, 1)))  # a short run logs too
-    if cfg.iterations <= 0 or cfg.batch <= 0 or cfg.latent <= 0:
-        raise UserError("--iterations, --batch and --latent must be positive")
     trainer = fit.Trainer(db, cfg, Path(args.out), log=_log)
     if args.resume:
         trainer.resume(Path(args.resume))
@@ -130,8 +128,8 @@ def cmd_fit_extra(args) -> int:
                   lr_decay=args.lr_decay, decay_every=args.decay_every, hidden=_widths(args.hidden), seed=args.seed,
                   threads=args.threads, checkpoint_every=args.checkpoint_every,
                   log_every=min(stepper.StepperConfig.log_every, max(args.iterations, 1)))  # a short run logs too
-    if min(args.iterations, args.batch, args.decay_every, args.checkpoint_every) <= 0 or not common["hidden"]:
-        raise UserError("--iterations, --batch, --decay-every, --checkpoint-every and --hidden must be positive")
+    if not common["hidden"]:  # the numbers are checked by their argparse types
+        raise UserError("--hidden must name at least one width")
     if args.verb == "fit-stepper":
         trainer = stepper.StepperTrainer(db, z, stepper.StepperConfig(window=args.window, **common), Path(args.out),
                                          log=_log)

@@ -197,7 +197,7 @@ def tables(rows: list, results: dict, timings, spread: dict) -> str:
     return "\n".join(lines)
 
 
-def findings(rows: list, results: dict, timings, spread: dict, best) -> list:
+def findings(rows: list, results: dict, timings, spread: dict, best, cost: dict | None) -> list:
     """The caption: what the rows say, each difference set against the seed spread."""
     out = []
     lim = spread["largest"]
@@ -260,7 +260,6 @@ def findings(rows: list, results: dict, timings, spread: dict, best) -> list:
                 tt = t.get(label(r.name, v), {})
                 if "single_ns" in tt:
                     cands.append((tt["single_ns"], results[r.name][v]["mean_joint_error_cm"], r.name, v))
-        cost = fixed_cost(rows, results, t)
         if cost:
             out.append("**What a pose costs besides the layers.** A line through the single-pose times of "
                        + ", ".join(cost["rows"]) + " against their multiply-adds: "
@@ -326,13 +325,12 @@ def _fk_frames(y_true: np.ndarray, joints: int, clips: list) -> list:
             (plant, f"foot plant at {speed[plant]:.1f} m/s")]
 
 
-def figures(out: Path, work: Path, results: dict, spread: dict, log=print) -> list:
-    """The FK figures (study's Figure 2, per-joint errors) and the Pareto plot's data; returns
-    the PNG names written."""
+def figures(out: Path, raw, results: dict) -> list:
+    """The FK figures (the study's Figure 2, per-joint errors) against `raw` (raw.lmm, read);
+    returns the PNG names written."""
     from . import evaluate, lmmfile, plots
     written = []
     if "c5d3" in results and "c5d3-nofk" in results:
-        raw = lmmfile.read(work / "raw.lmm")
         on = lmmfile.read(results["c5d3"]["f32"]["model"])
         off = lmmfile.read(results["c5d3-nofk"]["f32"]["model"])
         y_true = raw.database.y.dequantised()
@@ -393,15 +391,17 @@ def machine() -> str:
 def write(out: Path, work: Path, database: Path, schedule_name: str, schedule: tuple, rows: list, results: dict,
           best, timings, log=print) -> None:
     out.mkdir(parents=True, exist_ok=True)
+    from . import lmmfile
+    raw = lmmfile.read(work / "raw.lmm")
     spread = seed_spread(rows, results)
-    pngs = figures(out, work, results, spread, log=log)
+    pngs = figures(out, raw, results)
     if pareto(out, rows, results, timings):
         pngs.append("pareto.png")
+    cost = fixed_cost(rows, results, timings["times"]) if timings else None
     table = tables(rows, results, timings, spread)
-    caption = findings(rows, results, timings, spread, best)
+    caption = findings(rows, results, timings, spread, best, cost)
     ctx = (timings or {}).get("context", {})
-    from . import lmmfile
-    frames = lmmfile.read(work / "raw.lmm").database.frames
+    frames = raw.database.frames
     head = [
         "# The study, rerun (train/lmm_train/study.py; `./run study`)", "",
         f"Schedule **{schedule_name}**: {schedule[0]} iterations per row, lr x0.99 every {schedule[1]} "
@@ -433,8 +433,7 @@ def write(out: Path, work: Path, database: Path, schedule_name: str, schedule: t
                                             "database": database.name, "machine": machine(),
                                             "date": time.strftime("%Y-%m-%d"), "best": best, "rows": slim,
                                             "seed_spread": spread, "timings": timings, "findings": caption,
-                                            "fixed_cost": fixed_cost(rows, results, timings["times"]) if timings
-                                            else None},
+                                            "fixed_cost": cost},
                                            indent=1) + "\n")
     log(f"study: {out / 'study.md'}, study.json, " + ", ".join(pngs))
 
