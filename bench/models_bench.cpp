@@ -122,6 +122,22 @@ void batch(benchmark::State& state, const Entry* e) {
   state.counters["batch"] = double(kBatch);
 }
 
+// A database frame's latent alone (stored per frame, or interpolated between keys): the part of
+// `single` that is not the network.
+void latent(benchmark::State& state, const Entry* e) {
+  const Model& m = *e->model;
+  std::vector<float> z(m.latent_size());
+  std::size_t k = 0;
+  for (auto _ : state) {
+    const Status s = database_latent(m, e->frames[k++ % e->frames.size()], z);
+    if (!s) return fail(state, s);
+    benchmark::DoNotOptimize(z.data());
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(state.iterations());
+  state.counters["batch"] = 1;
+}
+
 void raw_lookup(benchmark::State& state, const Model* raw, const std::vector<std::uint32_t>* frames) {
   std::vector<float> y(raw->pose_size());
   Pose pose(raw->skeleton());
@@ -139,8 +155,9 @@ void raw_lookup(benchmark::State& state, const Model* raw, const std::vector<std
 
 constexpr const char* kUsage =
     "usage: lmm_bench_models [--raw raw.lmm] LABEL=model.lmm ... [benchmark flags]\n"
-    "  Times LABEL/single and LABEL/batch/256 (decompression, best kernel path) for every model, and\n"
-    "  raw_lookup/random (lookup + decode of a raw frame) with --raw, in one run.\n";
+    "  Times LABEL/single and LABEL/batch/256 (decompression, best kernel path) for every model,\n"
+    "  LABEL/latent (a database frame's latent alone: stored, or interpolated between keys) for models\n"
+    "  with a database, and raw_lookup/random (lookup + decode of a raw frame) with --raw, in one run.\n";
 
 }  // namespace
 }  // namespace lmm::bench
@@ -191,6 +208,7 @@ int main(int argc, char** argv) {
   for (const auto& e : entries) {
     benchmark::RegisterBenchmark((e->label + "/single").c_str(), single, e.get());
     benchmark::RegisterBenchmark((e->label + "/batch/" + std::to_string(kBatch)).c_str(), batch, e.get());
+    if (!e->frames.empty()) benchmark::RegisterBenchmark((e->label + "/latent").c_str(), latent, e.get());
   }
   int n = static_cast<int>(args.size());
   benchmark::Initialize(&n, args.data());

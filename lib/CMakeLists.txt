@@ -8,6 +8,8 @@ add_custom_target(lmm_schema_cpp DEPENDS ${LMM_GENERATED_DIR}/lmm_generated.h)
 add_library(lmm STATIC
   format/load.cpp
   format/validate.cpp
+  format/keys.cpp
+  format/corrections.cpp
   format/pack.cpp
   format/reference.cpp
   format/inspect.cpp

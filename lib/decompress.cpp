@@ -42,6 +42,19 @@ void read_row(const detail::TensorView& t, std::uint32_t frame, float* dst) noex
   }
 }
 
+// The latent of database frame `frame`: from the keys, or its stored row.
+void read_latent(const Model::Impl& m, std::uint32_t frame, float* dst) noexcept {
+  if (m.db_keys.present())
+    detail::keyed_latent(m.db_keys, frame, dst);
+  else
+    read_row(m.db_z, frame, dst);
+}
+
+Status need_latents(const Model::Impl& m) {
+  if (!m.database.has_latents()) return bad(ErrorCode::MissingData, m.name + ": the database has no latents z");
+  return Status::success();
+}
+
 Status check_frame(const Model::Impl& m, std::uint32_t frame) {
   if (frame >= m.database.frames)
     return bad(ErrorCode::OutOfRange, m.name + ": frame " + std::to_string(frame) + " is past the database's " +
@@ -97,7 +110,7 @@ Status decompress_frames(const Model& model, Span<const std::uint32_t> frames, W
   if (!net) return net.status();
   Status st;
   if (!(st = need_database(m, m.db_x, "features x"))) return st;
-  if (!(st = need_database(m, m.db_z, "latents z"))) return st;
+  if (!(st = need_latents(m))) return st;
   const std::uint32_t xs = m.x_layout.size, ys = m.y_layout.size;
   if (!(st = detail::check_rows(Span<const float>(y.data(), y.size()), frames.size(), ys, "y"))) return st;
   for (std::uint32_t f : frames)
@@ -107,10 +120,12 @@ Status decompress_frames(const Model& model, Span<const std::uint32_t> frames, W
       m, **net, frames.size(), ws,
       [&](std::size_t r, float* in) {
         read_row(m.db_x, frames[r], in);
-        read_row(m.db_z, frames[r], in + xs);
+        read_latent(m, frames[r], in + xs);
       },
       [&](std::size_t first, std::size_t n, const float* result) {
         detail::write_outputs(**net, result, ws.width(), n, 0, ys, y.data() + first * ys);
+        for (std::size_t r = first; r < first + n; ++r)
+          detail::correct_pose(m.db_corrections, frames[r], y.data() + r * ys);
       });
   return Status::success();
 }
@@ -147,10 +162,10 @@ Status database_features(const Model& model, std::uint32_t frame, Span<float> x)
 Status database_latent(const Model& model, std::uint32_t frame, Span<float> z) {
   const Model::Impl& m = detail::ModelAccess::impl(model);
   Status st;
-  if (!(st = need_database(m, m.db_z, "latents z"))) return st;
+  if (!(st = need_latents(m))) return st;
   if (!(st = check_frame(m, frame))) return st;
   if (!(st = detail::check_size(Span<const float>(z.data(), z.size()), m.z_size, "z"))) return st;
-  read_row(m.db_z, frame, z.data());
+  read_latent(m, frame, z.data());
   return Status::success();
 }
 

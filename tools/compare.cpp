@@ -271,6 +271,7 @@ struct Report {
   double mean_deg = 0, p99_deg = 0, seconds = 0;
   Storage bytes;
   std::string x_dtype, z_dtype, weights_dtype, kernel_path;
+  std::uint32_t corrected_frames = 0;
   std::vector<std::string> names;  // joints 0..J-1
   std::vector<JointStats> joints_stats;
   JointGroup end_effectors, other_joints;
@@ -296,7 +297,8 @@ Report summarise(const Model& model, const Model& raw, const Errors& e, std::siz
   r.seconds = e.seconds;
   r.bytes = storage(net, db, raw.database());
   r.x_dtype = dtype_name(db.x.dtype);
-  r.z_dtype = dtype_name(db.z.dtype);
+  r.z_dtype = db.z_keys.present ? "keys" : dtype_name(db.z.dtype);
+  r.corrected_frames = db.y_corrections.frames;
   r.weights_dtype = weights_dtype(net);
   r.kernel_path = kernel_path_name(model.kernel_path());
   r.names = model.skeleton().names;
@@ -329,6 +331,9 @@ void print_json(const Report& r) {
   j.value("compressed_bytes", whole(r.bytes.compressed_bytes()));
   j.value("model_bytes", whole(r.bytes.model_bytes));
   j.value("database_bytes", whole(r.bytes.database_bytes));
+  j.value("latent_bytes", whole(r.bytes.latent_bytes));
+  j.value("correction_bytes", whole(r.bytes.correction_bytes));
+  j.value("corrected_frames", r.corrected_frames);
   j.value("compression_ratio", r.bytes.ratio());
   j.value("x_dtype", r.x_dtype).value("z_dtype", r.z_dtype);
   j.value("weights_dtype", r.weights_dtype);

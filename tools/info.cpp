@@ -95,7 +95,17 @@ std::string info_json(const Model& m) {
     print_tensor(j, "x", d.x);
     print_tensor(j, "z", d.z);
     print_tensor(j, "y", d.y);
-    j.value("bytes", d.x.bytes + d.z.bytes + d.y.bytes);
+    const LatentKeysInfo& k = d.z_keys;
+    j.begin_object("z_keys").value("present", k.present);
+    if (k.present) {
+      j.value("stride", k.stride).value("interpolation", interpolation_name(k.interpolation)).value("keys", k.keys);
+      j.value("bits_per_key", k.bits_per_key).value("bytes", k.bytes);
+    }
+    j.end_object();
+    const CorrectionsInfo& c = d.y_corrections;
+    j.begin_object("y_corrections").value("present", c.present).value("frames", c.frames).value("bytes", c.bytes);
+    j.end_object();
+    j.value("bytes", d.x.bytes + d.z.bytes + d.y.bytes + k.bytes + c.bytes);
   }
   j.end_object();
   j.begin_array("metadata");
@@ -140,6 +150,13 @@ void print_info_text(const Model& m) {
   for (const auto& [name, t] : tensors)
     if (t->present)
       std::printf("  %s: %u x %u %s, %zu bytes\n", name, t->rows, t->cols, dtype_name(t->dtype), t->bytes);
+  const LatentKeysInfo& k = d.z_keys;
+  if (k.present)
+    std::printf("  z: %u keys (%s), %s, %u bits per key, %zu bytes\n", k.keys,
+                k.stride ? ("every " + std::to_string(k.stride) + " frames").c_str() : "placed by a mask",
+                interpolation_name(k.interpolation), k.bits_per_key, k.bytes);
+  if (d.y_corrections.present)
+    std::printf("  y corrections: %u frames, %zu bytes\n", d.y_corrections.frames, d.y_corrections.bytes);
 }
 
 }  // namespace

@@ -14,7 +14,9 @@ Storage storage(const NetworkInfo& decompressor, const DatabaseInfo& model, cons
   Storage s;
   s.raw_bytes = bytes_of(raw.x) + bytes_of(raw.y);
   s.model_bytes = double(decompressor.parameter_bytes);
-  s.database_bytes = bytes_of(model.x) + bytes_of(model.z);
+  s.latent_bytes = bytes_of(model.z) + (model.z_keys.present ? double(model.z_keys.bytes) : 0.0);
+  s.correction_bytes = model.y_corrections.present ? double(model.y_corrections.bytes) : 0.0;
+  s.database_bytes = bytes_of(model.x) + s.latent_bytes + s.correction_bytes;
   return s;
 }
 

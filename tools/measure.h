@@ -16,7 +16,9 @@ inline constexpr double kDegreesPerRadian = 57.295779513082320876798;  // 180 / 
 struct Storage {
   double raw_bytes = 0.0;
   double model_bytes = 0.0;
-  double database_bytes = 0.0;
+  double database_bytes = 0.0;    // features x + latents (z per frame, or keys) + pose corrections
+  double latent_bytes = 0.0;      // the latents' share of database_bytes
+  double correction_bytes = 0.0;  // the pose corrections' share of database_bytes
   // Model plus compressed database.
   double compressed_bytes() const noexcept { return model_bytes + database_bytes; }
   // Raw over compressed.

@@ -18,7 +18,8 @@ namespace lmm {
 Status decompress(const Model& model, Span<const float> x, Span<const float> z, Workspace& ws, Span<float> y);
 
 // y = Decompressor(x, z) of database frame `frame` (x and z read from the model's database, in
-// whatever dtype they are stored).
+// whatever dtype they are stored; z interpolated between keys where the database stores keys), plus
+// the frame's stored correction where it has one.
 Status decompress_frame(const Model& model, std::uint32_t frame, Workspace& ws, Span<float> y);
 
 // `rows` characters at once: x is rows x feature_size, z rows x latent_size, y rows x pose_size,

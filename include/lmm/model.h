@@ -17,7 +17,8 @@
 namespace lmm {
 
 // The newest format this runtime reads; files with a larger format_version are refused.
-constexpr std::uint32_t kFormatVersion = 1;
+// Version 2 added latents at key frames (Database.z_keys); version 1 files read as before.
+constexpr std::uint32_t kFormatVersion = 2;
 
 // How a tensor's values are stored.
 enum class DType { F32, F16, I8, I4 };
@@ -92,11 +93,41 @@ struct TensorInfo {
   std::size_t bytes = 0;  // values + scales + offsets as stored
 };
 
+enum class Interpolation : std::uint8_t { Linear = 0, Hermite = 1 };
+
+// "linear", "hermite".
+const char* interpolation_name(Interpolation interpolation) noexcept;
+
+// The latents stored at key frames only (instead of z per frame): a frame's z is interpolated
+// between the keys around it, each latent dimension with its own bit width (schemas/lmm.fbs,
+// LatentKeys, has the rules).
+struct LatentKeysInfo {
+  bool present = false;
+  std::uint32_t stride = 0;  // 0: the file's mask places the keys
+  Interpolation interpolation = Interpolation::Linear;
+  std::uint32_t keys = 0;
+  std::uint32_t bits_per_key = 0;
+  std::vector<std::uint8_t> bits;  // per latent dimension
+  std::size_t bytes = 0;           // packed values + bits + scales + offsets + mask, as stored
+};
+
+// Stored corrections of the decompressed poses of the frames the network does not bring within
+// an error bound (schemas/lmm.fbs, Corrections): decompress_frame(s) add them.
+struct CorrectionsInfo {
+  bool present = false;
+  std::uint32_t frames = 0;  // corrected frames
+  std::size_t bytes = 0;     // frames + scales + values, as stored
+};
+
 struct DatabaseInfo {
   bool present = false;
   std::uint32_t frames = 0;
   std::vector<Clip> clips;
   TensorInfo x, z, y;
+  LatentKeysInfo z_keys;  // present: the latents come from keys (z is absent)
+  CorrectionsInfo y_corrections;
+  // Whether the model can give every frame's latent (z per frame, or keys).
+  bool has_latents() const noexcept { return z.present || z_keys.present; }
 };
 
 struct LoadOptions {

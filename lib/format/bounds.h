@@ -17,6 +17,14 @@ constexpr std::uint32_t kMaxVectorSize = 65536;
 constexpr std::uint32_t kMaxJoints = 4096;
 constexpr std::uint32_t kMaxSegments = 4096;  // per layout
 constexpr std::uint32_t kMaxLayers = 64;      // per network
+// Bits of one latent value stored at a key (LatentKeys.bits): a value spans at most two bytes.
+constexpr std::uint32_t kMaxKeyBits = 8;
+// A latent value at a key spans offset .. offset + scale * (2^bits - 1): both ends within this
+// magnitude, so interpolating (weights within [-1, 2]) and normalising stay finite in float32.
+constexpr float kMaxLatentMagnitude = 1e6f;
+// A pose correction's scales (per frame, per value): their product times 127 stays far inside
+// float32 (pose values are metres, rotation-matrix entries and velocities).
+constexpr float kMaxCorrectionScale = 1e4f;
 // Frame rates: a frame time must be printable in a BVH and a plausible capture rate.
 constexpr float kMinFps = 1.0f, kMaxFps = 10000.0f;
 

@@ -154,6 +154,14 @@ const char* dtype_name(DType dtype) noexcept {
   return "unknown";
 }
 
+const char* interpolation_name(Interpolation interpolation) noexcept {
+  switch (interpolation) {
+    case Interpolation::Linear: return "linear";
+    case Interpolation::Hermite: return "hermite";
+  }
+  return "unknown";
+}
+
 const char* activation_name(Activation activation) noexcept {
   switch (activation) {
     case Activation::None: return "none";

@@ -2,12 +2,12 @@
 // Every failure names the part of the file that is wrong and what was expected.
 #include <cmath>
 #include <cstdint>
-#include <sstream>
 #include <string>
 #include <string_view>
 
 #include "format/bounds.h"
 #include "format/model_impl.h"
+#include "format/validate_util.h"
 #include "kernels/int8_rules.h"
 #include "lmm_layouts.h"
 #include "util/half.h"
@@ -19,18 +19,6 @@ static_assert(static_cast<int>(fb::Role_MAX) + 1 == kNetworkRoleCount, "NetworkR
 static_assert(static_cast<int>(NetworkRole::Projector) == static_cast<int>(fb::Role_Projector));
 namespace {
 
-template <class... Parts>
-Status invalid(const Parts&... parts) {
-  std::ostringstream s;
-  (s << ... << parts);
-  return Status(ErrorCode::InvalidModel, s.str());
-}
-
-template <class T>
-std::uint64_t length(const flatbuffers::Vector<T>* v) noexcept {
-  return v ? v->size() : 0;
-}
-
 std::string role_label(fb::Role role) {
   switch (role) {
     case fb::Role_Compressor: return "compressor";
@@ -39,13 +27,6 @@ std::string role_label(fb::Role role) {
     case fb::Role_Projector: return "projector";
   }
   return "network";
-}
-
-// First index whose value is NaN or infinite, or -1.
-std::int64_t first_non_finite(const float* v, std::uint64_t n) noexcept {
-  for (std::uint64_t i = 0; i < n; ++i)
-    if (!std::isfinite(v[i])) return static_cast<std::int64_t>(i);
-  return -1;
 }
 
 Status check_finite_vector(const flatbuffers::Vector<float>* v, const std::string& what) {
@@ -359,6 +340,15 @@ Status check_database(Model::Impl& m) {
   if (!st) return st;
   st = check_database_tensor(db->z(), "database z", db->frames(), m.z_size, &info.z, &m.db_z);
   if (!st) return st;
+  if (db->z_keys()) {
+    if (db->z()) return invalid("database: has both z and z_keys, expected one");
+    st = check_latent_keys(db->z_keys(), db->frames(), m.z_size, info.clips, &info.z_keys, &m.db_keys);
+    if (!st) return st;
+  }
+  if (db->y_corrections()) {
+    st = check_corrections(db->y_corrections(), db->frames(), m.y_layout.size, &info.y_corrections, &m.db_corrections);
+    if (!st) return st;
+  }
   return check_database_tensor(db->y(), "database y", db->frames(), m.y_layout.size, &info.y, &m.db_y);
 }
 

@@ -3,6 +3,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
+#include <string>
 
 #include "test_util.h"
 
@@ -79,4 +81,50 @@ TEST(Golden, DecodePoseMatchesTheTrainersForwardKinematics) {
       EXPECT_NEAR(q.z, e[3], 2e-5f);
     }
   }
+}
+
+// Latents at key frames: every frame's z is the trainer's bit for bit (the integer fields read
+// exactly, then the same float operations in the same order), and decompressing a frame is
+// decompressing (x, that z) plus the frame's pose correction, the trainer's to the bit, on every
+// kernel path.
+TEST(Golden, KeyedLatentsAreTheTrainersBitForBit) {
+  ASSERT_FALSE(test::golden_dir().empty()) << "LMM_GOLDEN_DIR is not set (ctest's golden fixture sets it)";
+  std::ifstream index(test::golden_dir() + "/keys.txt");
+  std::string name, interpolation;
+  std::uint32_t stride = 0, keys = 0, cases = 0;
+  while (index >> name >> stride >> interpolation >> keys) {
+    SCOPED_TRACE(name);
+    ++cases;
+    const std::string base = test::golden_dir() + "/" + name;
+    const std::vector<float> golden = test::read_floats(base + ".z.f32");
+    const std::vector<float> fix = test::read_floats(base + ".fix.f32");
+    for (KernelPath path : available_kernel_paths()) {
+      SCOPED_TRACE(kernel_path_name(path));
+      LoadOptions o;
+      o.kernel_path = path;
+      auto m = Model::load_file(base + ".lmm", o);
+      ASSERT_TRUE(m.ok()) << m.status().message();
+      const LatentKeysInfo& k = m->database().z_keys;
+      ASSERT_TRUE(k.present);
+      EXPECT_FALSE(m->database().z.present);
+      EXPECT_EQ(m->database().y_corrections.frames, 3u);
+      EXPECT_EQ(k.stride, stride);
+      EXPECT_EQ(k.keys, keys);
+      EXPECT_STREQ(interpolation_name(k.interpolation), interpolation.c_str());
+      const std::size_t zs = m->latent_size(), xs = m->feature_size(), frames = m->database().frames;
+      ASSERT_EQ(golden.size(), frames * zs);
+      Workspace ws(*m);
+      std::vector<float> z(zs), x(xs), y(m->pose_size()), expected(m->pose_size());
+      for (std::uint32_t f = 0; f < frames; ++f) {
+        ASSERT_TRUE(database_latent(*m, f, z).ok());
+        for (std::size_t d = 0; d < zs; ++d) ASSERT_EQ(z[d], golden[f * zs + d]) << "frame " << f << " dim " << d;
+        ASSERT_TRUE(database_features(*m, f, x).ok());
+        ASSERT_TRUE(decompress(*m, x, z, ws, expected).ok());
+        ASSERT_TRUE(decompress_frame(*m, f, ws, y).ok());
+        for (std::size_t i = 0; i < y.size(); ++i)
+          ASSERT_EQ(y[i], expected[i] + fix[f * y.size() + i]) << "frame " << f << " value " << i;
+      }
+    }
+  }
+  EXPECT_EQ(cases, 3u);
 }

@@ -107,6 +107,95 @@ def cmd_finetune(args) -> int:
     return 0
 
 
+def cmd_finetune_keys(args) -> int:
+    """A float fit fine-tuned on latents at key frames: int8 decompressor (QAT), int8 x, the keys'
+    bits allocated by importance, interpolated as the runtime does."""
+    from . import fit, keytrain, quantise
+    from .database import Database
+    db = Database.load(args.database)
+    ck_path = fit.checkpoint_path(args.fit)
+    ck = fit.load_checkpoint(ck_path)
+    if ck.get("qat") or ck.get("keys"):
+        raise UserError(f"{ck_path}: give a float fit (from 'fit'), not a fine-tuned one")
+    cfg = fit.FitConfig(**{**ck["config"], "iterations": args.iterations, "lr": args.lr, "checkpoint_every": 10 ** 9})
+    trainer = keytrain.KeyedTrainer(db, cfg, Path(args.out), log=_log)
+    trainer.resume(ck_path)
+    opts = quantise.QuantOptions(x_dtype="i8", z_dtype="f32", calibration=args.calibration,
+                                 float_first=not args.all_int8)
+    qat = quantise.QAT(trainer, opts)
+    trainer.use_fake_quant(qat)
+    state = keytrain.key_state(lambda X, Z: keytrain.decoded_positions(trainer, X, Z), trainer.X, qat.z, db.clips,
+                               args.stride, args.interpolation, args.bits)
+    _log(f"finetune-keys: a key every {args.stride} frames, {args.interpolation}, {args.bits} bits per key "
+         f"(per dimension: {' '.join(map(str, state['bits']))})")
+    trainer.setup_keys(state)
+    params = list(trainer.decompressor.parameters())
+    if not args.frozen_compressor:
+        for p in trainer.compressor.parameters():
+            p.requires_grad_(True)
+        params += list(trainer.compressor.parameters())
+    trainer.restart(params, args.lr)
+    result = trainer.run()
+    np.save(Path(args.out) / "latent.npy", trainer.encode_all())
+    fit.write_summary(args.out, {**result, "qat": qat.state, "keys": state, "from": str(ck_path)})
+    _log(f"finetune-keys: {result['iterations']} iterations in {result['seconds'] / 60:.1f} min -> "
+         f"{args.out}/checkpoint.pt")
+    return 0
+
+
+def _keyed_latents(args, db, ck, z, decompressor, x_t) -> tuple:
+    """(the database's LatentKeys, a metadata note) for export: the fine-tuning's keys (its bits and
+    grid) unless other ones are asked for, the values refined against the exported decompressor."""
+    import torch
+    from . import keys, keytrain, torchfk
+    trained = ck.get("keys") or {}
+    stride = args.key_stride or trained.get("stride")
+    interpolation = args.interpolation or trained.get("interpolation", "linear")
+    bits = args.key_bits or (sum(trained["bits"]) if trained else 8 * z.shape[1])
+    net = keytrain.RuntimeNetwork(decompressor)
+    X = torch.as_tensor(x_t.dequantised())
+    fk = torchfk.PoseFK(db.parents)
+
+    def decode(Xs, Z):
+        return net(torch.cat([Xs, Z], dim=-1))
+
+    def positions(Xs, Z):
+        return fk(decode(Xs, Z))["pos"]
+    same = trained and (trained["stride"], trained["interpolation"], sum(trained["bits"])) == (
+        stride, interpolation, bits)
+    state = trained if same else keytrain.key_state(positions, X, z, db.clips, stride, interpolation, bits)
+    kf = keys.key_frames(db.clips, stride)
+    values = z[kf]
+    if args.refine_keys:
+        idx, w = keys.weights(db.frames, kf, db.clips, interpolation)
+        Y = torch.as_tensor(db.y, dtype=torch.float32)
+        with torch.no_grad():
+            target = torch.cat([fk(Y[i:i + keytrain.CHUNK])["pos"] for i in range(0, db.frames, keytrain.CHUNK)])
+        values = keytrain.refine(decode, fk, X, Y, target, torch.as_tensor(np.asarray(ck["norm"]["y_std"])), values,
+                                 idx, w, state, args.refine_keys, args.refine_lr, args.refine_tail / 100, log=_log)
+    grid = [np.asarray(state[k]) for k in ("bits", "scales", "offsets")]
+    z_keys = keys.encode(values, kf, db.clips, stride, interpolation, grid[0].astype(np.uint8),
+                         grid[1].astype(np.float32), grid[2].astype(np.float32), db.frames)
+    note = (f"keys every {stride} frames ({len(kf)} keys), {interpolation}, {bits} bits per key "
+            f"({'trained' if same else 'allocated at export'}), refined {args.refine_keys} steps")
+    return z_keys, note
+
+
+def _corrections(db, model, bound_cm: float) -> tuple:
+    """(the Corrections of the frames whose worst joint the exported model leaves more than
+    bound_cm off, a metadata note), measured with the runtime's arithmetic."""
+    from . import corrections, evaluate
+    y = evaluate.decompress_all(model)
+    worst = evaluate.pose_errors(y, db.y, db.parents)[0].reshape(db.frames, -1).max(axis=1)
+    fixes = corrections.correct(y, db.y, np.nonzero(worst > bound_cm)[0])
+    after = evaluate.pose_errors(corrections.apply(y, fixes)[fixes.frames.astype(np.int64)],
+                                 db.y[fixes.frames.astype(np.int64)], db.parents)[0]
+    note = (f"{fixes.frames.size} frames over {bound_cm:g} cm corrected ({fixes.stored_bytes()} bytes); their worst "
+            f"joint after: {after.max(initial=0.0):.3f} cm")
+    _log(f"export: {note}")
+    return fixes, note
+
+
 # -- fit-stepper, fit-projector -----------------------------------------------------------------
 
 def cmd_fit_extra(args) -> int:
@@ -182,7 +271,12 @@ def cmd_export(args) -> int:
         return 0
     if args.fit is None:
         raise UserError("export: give the fit folder (or --raw-only for raw.lmm alone)")
-    ck, z = fit.fit_latents(db, args.fit, log=_log)
+    keyed = bool(args.key_stride) or bool(fit.load_checkpoint(fit.checkpoint_path(args.fit)).get("keys"))
+    if keyed:  # the compressor's latents of this database (it may be another than the fit's)
+        ck = fit.load_checkpoint(fit.checkpoint_path(args.fit))
+        z = fit.checkpoint_latents(db, ck)
+    else:
+        ck, z = fit.fit_latents(db, args.fit, log=_log)
     nets = export.networks_from_checkpoint(ck, z.shape[1])
     extra = _extra_networks(args, db, z)
     networks = [nets["decompressor"]] + ([nets["compressor"]] if args.with_compressor else [])
@@ -190,7 +284,8 @@ def cmd_export(args) -> int:
             "fps": db.fps, "units": db.info.get("units", ""), "mirrored": db.info.get("mirrored", "")}
     x_t, z_t = None, None
     from . import quantise
-    opts = quantise.QuantOptions(int8=args.int8, x_dtype=args.x_dtype, z_dtype=args.z_dtype,
+    x_dtype = args.x_dtype or (ck.get("qat") or {}).get("x_dtype", "f32")
+    opts = quantise.QuantOptions(int8=args.int8, x_dtype=x_dtype, z_dtype=args.z_dtype,
                                  calibration=args.calibration, float_first=not args.all_int8, qat=ck.get("qat"))
     if args.compact:
         opts.int8, opts.x_dtype, opts.z_dtype = True, "i8", "i8"
@@ -204,6 +299,15 @@ def cmd_export(args) -> int:
         meta.update({f"{n.role}_weights": quantise.weights_note(n) for n in extra})
     networks += extra
     model = export.model_file(db, networks, z, meta, x_t, z_t)
+    if keyed:
+        if args.networks_only:
+            raise UserError("export: --networks-only stores no latents; leave out the key options")
+        model.database.z_keys, meta["z_storage"] = _keyed_latents(args, db, ck, z, networks[0], model.database.x)
+        model.database.z = None
+    if args.max_error is not None:
+        if args.networks_only:
+            raise UserError("export: --networks-only stores no per-frame data to correct; leave out --max-error")
+        model.database.y_corrections, meta["y_corrections"] = _corrections(db, model, args.max_error)
     if args.networks_only:
         model.database = None  # learned motion matching needs no per-frame data
     n1 = lmmfile.write(out / "model.lmm", model)
@@ -420,6 +524,32 @@ def _add_finetune(sub) -> None:
     q.set_defaults(func=cmd_finetune)
 
 
+def _add_finetune_keys(sub) -> None:
+    from . import keys
+    q = sub.add_parser("finetune-keys", help="fine-tune a fit on latents stored at key frames (int8)",
+                       description="Fine-tune a float fit's Compressor and int8 Decompressor (quantisation-aware, "
+                                   "int8 x) on latents stored every STRIDE frames with BITS bits per key, "
+                                   "interpolated in between as the runtime does; export it as usual (the keys "
+                                   "come with it).", formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    q.add_argument("database", help=".npz from 'database'")
+    q.add_argument("fit", help="the float fit's output folder (or its checkpoint.pt)")
+    q.add_argument("--out", required=True, help="output folder")
+    q.add_argument("--stride", type=argtypes.positive_int, default=4, help="frames between keys")
+    q.add_argument("--bits", type=argtypes.positive_int, default=128,
+                   help=f"bits per key, spread over the latent's dimensions by importance (0 to {keys.MAX_BITS} "
+                        "each)")
+    q.add_argument("--interpolation", default="linear", choices=list(keys.INTERPOLATIONS))
+    q.add_argument("--iterations", type=argtypes.positive_int, default=10000)
+    q.add_argument("--lr", type=argtypes.positive, default=3e-5,
+                   help="AdamW learning rate (from a demo fit, 1e-4 raised the mean error by 0.06 cm; 3e-5 lowered "
+                        "it by 0.02 cm on ACL's takes)")
+    q.add_argument("--calibration", type=argtypes.percentile, default=99.99,
+                   help="activation scale: this percentile of |input|")
+    q.add_argument("--all-int8", action="store_true", help=ALL_INT8_HELP)
+    q.add_argument("--frozen-compressor", action="store_true", help="train the decompressor alone")
+    q.set_defaults(func=cmd_finetune_keys)
+
+
 def _add_fit_extra(sub, verb: str) -> None:
     is_stepper = verb == "fit-stepper"
     what = ("the Stepper: (x, z) -> the per-frame delta (dx, dz)" if is_stepper else
@@ -480,8 +610,27 @@ def _add_export(sub) -> None:
     e.add_argument("--calibration", type=argtypes.percentile, default=99.99,
                    help="PTQ activation scale: this percentile of |input|")
     e.add_argument("--all-int8", action="store_true", help=ALL_INT8_HELP)
-    e.add_argument("--x-dtype", default="f32", choices=["f32", "f16", "i8"], help="storage of x in the database")
+    e.add_argument("--x-dtype", choices=["f32", "f16", "i8"],
+                   help="storage of x in the database (default: what a finetune fit trained against, else f32)")
     e.add_argument("--z-dtype", default="f32", choices=["f32", "f16", "i8", "i4"], help="storage of z in the database")
+    e.add_argument("--key-stride", type=argtypes.positive_int,
+                   help="store z at key frames this far apart, interpolated between (default: a finetune-keys fit's "
+                        "stride; a plain fit: every frame, as --z-dtype)")
+    e.add_argument("--key-bits", type=argtypes.positive_int,
+                   help="bits per key, spread over the latent by importance (default: the finetune-keys fit's, else "
+                        "8 per value)")
+    e.add_argument("--interpolation", choices=["linear", "hermite"],
+                   help="between keys (default: the finetune-keys fit's, else linear)")
+    e.add_argument("--refine-keys", type=argtypes.count, default=0, metavar="STEPS",
+                   help="optimise the stored keys against the exported decompressor for this many passes over the "
+                        "database (default 0)")
+    e.add_argument("--refine-lr", type=argtypes.positive, default=0.2,
+                   help="the refinement's learning rate, in steps of each dimension's grid (default 0.2)")
+    e.add_argument("--max-error", type=argtypes.positive, metavar="CM",
+                   help="store corrections of the poses of the frames whose worst joint is further than this from "
+                        "the data (int8 differences, about 346 bytes a frame), so that no frame is (default: none)")
+    e.add_argument("--refine-tail", type=argtypes.positive, default=2.0, metavar="CM",
+                   help="the refinement also lowers each frame's worst joint error above this (default 2 cm)")
     e.set_defaults(func=cmd_export)
 
 
@@ -540,10 +689,12 @@ def add_verbs(sub) -> None:
     _add_fit_extra(sub, "fit-stepper")
     _add_fit_extra(sub, "fit-projector")
     _add_finetune(sub)
+    _add_finetune_keys(sub)
     _add_export(sub)
     _add_quantise(sub)
     _add_evaluate(sub)
     _add_evaluate_full(sub)
     _add_plot(sub)
-    from . import study
+    from . import ratedist, study
     study.add_verb(sub)
+    ratedist.add_verb(sub)

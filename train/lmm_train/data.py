@@ -60,9 +60,14 @@ def resolve_inputs(items: list, data: str | None) -> list:
     return out
 
 
-def demo_files(data: str | None) -> list:
+# The four takes ACL was measured on (../shared/ANCHORS.md), for the rate-distortion curve.
+ACL_TAKES = ("walk4_subject1", "obstacles1_subject1", "obstacles1_subject2", "multipleActions1_subject1")
+
+
+def demo_files(data: str | None, takes: tuple = DEMO_TAKES) -> list:
+    """The BVH files of LaFAN1 `takes` (default the demo's) in the data folder."""
     d = lafan1_dir(data)
-    files = [d / f"{t}.bvh" for t in DEMO_TAKES]
+    files = [d / f"{t}.bvh" for t in takes]
     missing = [f.name for f in files if not f.exists()]
     if missing:
         raise UserError(f"LaFAN1 in {d} lacks {', '.join(missing)}; get the full set from {LAFAN1_URL}")

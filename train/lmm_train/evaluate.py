@@ -18,10 +18,24 @@ def decompress_all(model: lmmfile.ModelFile) -> np.ndarray:
     if net is None:
         raise UserError("the model has no decompressor")
     db = model.database
-    if db is None or db.x is None or db.z is None:
+    if db is None or db.x is None or (db.z is None and db.z_keys is None):
         raise UserError("the model has no compressed database (x and z)")
-    inputs = np.concatenate([db.x.dequantised(), db.z.dequantised()], axis=1)
-    return arith.evaluate(net, inputs)
+    from . import corrections
+    inputs = np.concatenate([db.x.dequantised(), latents(db)], axis=1)
+    return corrections.apply(arith.evaluate(net, inputs), db.y_corrections)
+
+
+def latents(db: lmmfile.Database) -> np.ndarray:
+    """Every frame's z as the runtime reads it: stored per frame, or interpolated between keys."""
+    from . import keys
+    if db.z_keys is not None:
+        return keys.decode(db.z_keys, db.clips, db.frames)
+    return db.z.dequantised()
+
+
+def latent_bytes(db: lmmfile.Database) -> int:
+    """The latents' bytes in the file, as `lmm compare`'s latent_bytes."""
+    return db.z_keys.stored_bytes() if db.z_keys is not None else db.z.stored_bytes()
 
 
 def pose_errors(y_pred: np.ndarray, y_true: np.ndarray, parents, chunk: int = 8192) -> tuple:
@@ -147,10 +161,13 @@ def summary(model: lmmfile.ModelFile, raw: lmmfile.ModelFile, y_pred: np.ndarray
     net = model.network("decompressor")
     x_row = _value_bytes(raw.database.x)
     y_row = _value_bytes(raw.database.y)
-    zx_row = _value_bytes(model.database.x) + _value_bytes(model.database.z)
+    z_bytes = latent_bytes(model.database)
+    fixes = model.database.y_corrections
+    fix_bytes = fixes.stored_bytes() if fixes is not None else 0
+    database_bytes = model.database.x.stored_bytes() + z_bytes + fix_bytes
     raw_bytes = (x_row + y_row) * frames
     model_bytes = net.parameter_bytes()
-    compressed = model_bytes + zx_row * frames
+    compressed = model_bytes + database_bytes
     per_frame = pos.reshape(frames, -1)
     if per_frame.shape[1] == 0 or frames == 0:
         raise UserError("the model has no frames or no joints besides the simulation bone: nothing to compare")
@@ -168,9 +185,13 @@ def summary(model: lmmfile.ModelFile, raw: lmmfile.ModelFile, y_pred: np.ndarray
         "raw_bytes": int(round(raw_bytes)),
         "compressed_bytes": int(round(compressed)),
         "model_bytes": int(model_bytes),
-        "database_bytes": int(round(zx_row * frames)),
+        "database_bytes": int(database_bytes),
+        "latent_bytes": int(z_bytes),
+        "correction_bytes": int(fix_bytes),
+        "corrected_frames": int(fixes.frames.size) if fixes is not None else 0,
         "compression_ratio": float(raw_bytes / compressed),
-        "x_dtype": DTYPE_NAMES[model.database.x.dtype], "z_dtype": DTYPE_NAMES[model.database.z.dtype],
+        "x_dtype": DTYPE_NAMES[model.database.x.dtype],
+        "z_dtype": "keys" if model.database.z_keys is not None else DTYPE_NAMES[model.database.z.dtype],
         "weights_dtype": weights_dtype(net),
         "per_joint": per_joint(per_frame, rot.reshape(frames, -1), model.skeleton.names),
     }

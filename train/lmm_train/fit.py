@@ -234,15 +234,7 @@ class Trainer:
         }
         # The decompressor's output scale; the compressor's input keeps y_std (it divides by it).
         self.norm["out_std"] = dim_std(y_np) if cfg.output_norm == "dim" else self.norm["y_std"]
-        clip = db.clip_of_frame()
-        w = cfg.window
-        if cfg.cross_clips:
-            ok = np.arange(max(len(clip) - w + 1, 0))
-        else:
-            ok = np.nonzero(clip[:len(clip) - w + 1] == clip[w - 1:])[0] if len(clip) >= w else np.array([], np.int64)
-        if len(ok) == 0:
-            raise UserError(f"the database has no run of {w} consecutive frames inside one clip")
-        self.starts = ok
+        self.starts = self.window_starts(cfg.window)
         self.compressor = nets.compressor(db.y.shape[1] + self.Q.shape[1], cfg.latent, cfg.compressor_hidden)
         self.decompressor = nets.decompressor(db.x.shape[1], cfg.latent, db.y.shape[1], cfg.decompressor_hidden)
         params = list(self.compressor.parameters()) + list(self.decompressor.parameters())
@@ -261,6 +253,17 @@ class Trainer:
         if not cfg.fk_loss:
             for k in FK_TERMS:
                 self.weights[k] = 0.0
+
+    def window_starts(self, w: int) -> np.ndarray:
+        """The first frames of the windows of `w` consecutive frames a batch may hold."""
+        clip = self.db.clip_of_frame()
+        if self.cfg.cross_clips:
+            ok = np.arange(max(len(clip) - w + 1, 0))
+        else:
+            ok = np.nonzero(clip[:len(clip) - w + 1] == clip[w - 1:])[0] if len(clip) >= w else np.array([], np.int64)
+        if len(ok) == 0:
+            raise UserError(f"the database has no run of {w} consecutive frames inside one clip")
+        return ok
 
     # -- checkpoints ---------------------------------------------------------------------------
     def state(self) -> dict:
@@ -311,9 +314,9 @@ class Trainer:
         B, W = idx.shape
         flat = torch.as_tensor(idx.reshape(-1))
         Yg, Qg, Xg = self.Y[flat], self.Q[flat], self.X[flat]
-        Z = self.encode(Yg, Qg)
+        Zd, Z = self.latents(B, W, Yg, Qg)
         fq = self.fake_quant
-        Yt = self.decode(Xg, fq.latent(Z) if fq else Z, fq.decompress if fq else None)
+        Yt = self.decode(Xg, Zd, fq.decompress if fq else None)
         dt = self.db.fps
         L = {}
 
@@ -355,6 +358,13 @@ class Trainer:
         L["total"] = sum(self.weights[k] * v for k, v in L.items())
         return L
 
+    def latents(self, B: int, W: int, Yg, Qg) -> tuple:
+        """(the latents the decompressor sees, those the regulariser sees) for the B windows of W
+        frames of poses Yg and character-space poses Qg: the compressor's, through the fake
+        quantisation of the stored z if any (keytrain.KeyedTrainer interpolates keys instead)."""
+        Z = self.encode(Yg, Qg)
+        return (self.fake_quant.latent(Z) if self.fake_quant else Z), Z
+
     def sample(self) -> np.ndarray:
         hard = int(round(self.cfg.batch * self.cfg.hard_fraction)) if self.hard_p is not None else 0
         s = self.rng.choice(self.starts, size=self.cfg.batch - hard)
@@ -364,8 +374,7 @@ class Trainer:
 
     def encode(self, Y, Q):
         """z of pose vectors Y and their character-space poses Q (tensors)."""
-        n = self.t_norm
-        return self.compressor(self.torch.cat([(Y - n["y_mean"]) / n["y_std"], (Q - n["q_mean"]) / n["q_std"]], dim=-1))
+        return self.compressor(compressor_input(self.t_norm, Y, Q))
 
     def decode(self, X, Z, decompress=None):
         """Pose vectors of features X and latents Z (tensors), through `decompress` (default the
@@ -419,6 +428,35 @@ class Trainer:
             for i in range(0, len(self.Y), 8192):
                 out.append(self.encode(self.Y[i:i + 8192], self.Q[i:i + 8192]).numpy())
         return np.concatenate(out).astype(np.float32)
+
+
+def compressor_input(norm: dict, Y, Q):
+    """The compressor's input: pose vectors Y and their character-space poses Q, normalised
+    (tensors; norm holds y_mean, y_std, q_mean, q_std as tensors)."""
+    import torch
+    return torch.cat([(Y - norm["y_mean"]) / norm["y_std"], (Q - norm["q_mean"]) / norm["q_std"]], dim=-1)
+
+
+def checkpoint_latents(db: Database, ck: dict, chunk: int = 8192) -> np.ndarray:
+    """z of every frame of any database on the checkpoint's skeleton, by the checkpoint's compressor
+    (with the normalisation it was trained with)."""
+    import torch
+    from . import nets, torchfk
+    if ck["names"] != db.names:
+        raise UserError("the fit was trained on another skeleton than the database")
+    cfg = ck["config"]
+    comp = nets.compressor(db.y.shape[1] + layouts.character_layout(db.joints).size, cfg["latent"],
+                           cfg["compressor_hidden"])
+    comp.load_state_dict(ck["compressor"])
+    comp.eval()
+    fk = torchfk.PoseFK(db.parents)
+    norm = {k: torch.as_tensor(np.asarray(ck["norm"][k], np.float32)) for k in ("y_mean", "y_std", "q_mean", "q_std")}
+    out = []
+    with torch.no_grad():
+        for i in range(0, db.frames, chunk):
+            Y = torch.as_tensor(db.y[i:i + chunk], dtype=torch.float32)
+            out.append(comp(compressor_input(norm, Y, fk.character_vector(Y))).numpy())
+    return np.concatenate(out).astype(np.float32) if out else np.zeros((0, cfg["latent"]), np.float32)
 
 
 def load_checkpoint(path):

@@ -2,7 +2,8 @@
 the trainer side computes for them. `python -m lmm_train golden DIR` writes, per case NAME:
   NAME.lmm, NAME.in.f32 (rows x inputs), NAME.out.f32 (rows x outputs), and NAME.json (with the
   x and y layouts' segments: name, offset, size); index.txt lists the cases, layouts.txt every
-  case's segments (case x|y name offset size, pose_fk's too).
+  case's segments (case x|y name offset size, pose_fk's too); keys.txt the models with latents at
+  key frames (name stride interpolation keys), each with NAME.z.f32 (every frame's z).
 """
 from __future__ import annotations
 
@@ -88,6 +89,41 @@ INT8_CASES = {"int8_decompressor_59_512_338": ("decompressor", [59, 512, 338]),
               "int8_projector_27_36_20_28_34": ("projector", [27, 36, 20, 28, 34])}
 
 
+# Latents at key frames: name -> (stride (0: a mask of irregular keys), interpolation).
+KEY_CASES = {"keys_linear": (3, "linear"), "keys_hermite": (4, "hermite"), "keys_mask_hermite": (0, "hermite")}
+
+
+def write_keys_case(out: Path, name: str, stride: int, interpolation: str, seed: int) -> int:
+    """A model whose latents are keys (three clips, one of a single frame; bit widths 0 to 8), with
+    every frame's z as the trainer decodes it (NAME.z.f32), which the runtime must reproduce bit
+    for bit (integer fields, then the same float operations in the same order), and pose
+    corrections on three frames (NAME.fix.f32: what each frame's pose gains). Returns the keys."""
+    from . import corrections, keys
+    z_size, clips = 9, [("a", 0, 23), ("b", 23, 24), ("c", 24, 61)]
+    frames = clips[-1][2]
+    m = testmodel.random_model(joints=4, z_size=z_size, hidden=(8,), frames=frames, seed=seed)
+    rng = np.random.default_rng(seed)
+    if stride:
+        kf = keys.key_frames(clips, stride)
+    else:
+        edges = [f for _, s, e in clips for f in (s, e - 1)]
+        kf = np.unique(np.concatenate([edges, rng.choice(frames, size=frames // 4, replace=False)]))
+    bits = np.array([0, 1, 2, 3, 4, 5, 6, 7, 8], np.uint8)
+    values = rng.normal(size=(len(kf), z_size)).astype(np.float32)
+    scales, offsets = keys.grid(values, bits)
+    k = keys.encode(values, kf, clips, stride, interpolation, bits, scales, offsets, frames)
+    m.database.clips, m.database.z, m.database.z_keys = clips, None, k
+    # Pose corrections on three frames: NAME.fix.f32 holds what each frame's pose gains (zeros elsewhere).
+    y_size = m.y_layout.size
+    y = rng.normal(size=(frames, y_size)).astype(np.float32)
+    fixes = corrections.correct(y, y + rng.normal(size=y.shape).astype(np.float32), np.array([0, 7, frames - 1]))
+    m.database.y_corrections = fixes
+    lmmfile.write(out / f"{name}.lmm", m)
+    keys.decode(k, clips, frames).tofile(out / f"{name}.z.f32")
+    (corrections.apply(np.zeros((frames, y_size), np.float32), fixes)).tofile(out / f"{name}.fix.f32")
+    return len(kf)
+
+
 def write_all(out) -> list:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -100,6 +136,10 @@ def write_all(out) -> list:
         names.append(name)
     from . import golden_torch  # trained-model golden vectors (PyTorch outputs)
     names += golden_torch.write_all(out)
+    # One line per keys case: name stride interpolation keys
+    lines = [f"{n} {s} {i} {write_keys_case(out, n, s, i, seed=300 + c)}"
+             for c, (n, (s, i)) in enumerate(KEY_CASES.items())]
+    (out / "keys.txt").write_text("\n".join(lines) + "\n")
     (out / "index.json").write_text(json.dumps(names))
     # One line per case for the C++ tests: name role rows inputs outputs
     lines = []

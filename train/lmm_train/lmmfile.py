@@ -18,6 +18,7 @@ import numpy as np
 from . import arith, fbs
 
 FORMAT_VERSION = 1
+KEYS_FORMAT_VERSION = 2  # files with latents at key frames (Database.z_keys) or pose corrections
 IDENTIFIER = b"LMM1"
 ALIGN = 64
 
@@ -148,6 +149,8 @@ class Database:
     x: Optional[Tensor] = None
     z: Optional[Tensor] = None
     y: Optional[Tensor] = None
+    z_keys: Optional[object] = None               # keys.LatentKeys, instead of z
+    y_corrections: Optional[object] = None        # corrections.Corrections
 
 
 @dataclass
@@ -325,6 +328,8 @@ def _database(b: flatbuffers.Builder, db: Database) -> int:
         clips.append(C.End(b))
     cv = _offsets_vector(b, clips)
     tensors = {k: _tensor(b, getattr(db, k)) for k in ("x", "z", "y") if getattr(db, k) is not None}
+    z_keys = _latent_keys(b, db.z_keys) if db.z_keys is not None else None
+    fixes = _corrections(b, db.y_corrections) if db.y_corrections is not None else None
     DB.Start(b)
     DB.AddFrames(b, int(db.frames))
     DB.AddClips(b, cv)
@@ -334,7 +339,41 @@ def _database(b: flatbuffers.Builder, db: Database) -> int:
         DB.AddZ(b, tensors["z"])
     if "y" in tensors:
         DB.AddY(b, tensors["y"])
+    if z_keys is not None:
+        DB.AddZKeys(b, z_keys)
+    if fixes is not None:
+        DB.AddYCorrections(b, fixes)
     return DB.End(b)
+
+
+def _corrections(b: flatbuffers.Builder, c) -> int:
+    C = fbs.module("Corrections")
+    vecs = [_aligned_vector(b, c.frames, "u4"), _aligned_vector(b, c.scales, "f4"),
+            _aligned_vector(b, c.column_scales, "f4"), _aligned_vector(b, c.values, "i1")]
+    C.Start(b)
+    C.AddFrames(b, vecs[0])
+    C.AddScales(b, vecs[1])
+    C.AddColumnScales(b, vecs[2])
+    C.AddValues(b, vecs[3])
+    return C.End(b)
+
+
+def _latent_keys(b: flatbuffers.Builder, k) -> int:
+    from . import keys
+    K = fbs.module("LatentKeys")
+    vecs = [_aligned_vector(b, k.bits, "u1"), _aligned_vector(b, k.scales, "f4"),
+            _aligned_vector(b, k.offsets, "f4"), _aligned_vector(b, k.data, "u1")]
+    mask = _aligned_vector(b, k.mask, "u1") if k.mask is not None else None
+    K.Start(b)
+    K.AddStride(b, int(k.stride))
+    if mask is not None:
+        K.AddMask(b, mask)
+    K.AddInterpolation(b, keys.INTERPOLATIONS[k.interpolation])
+    K.AddBits(b, vecs[0])
+    K.AddScales(b, vecs[1])
+    K.AddOffsets(b, vecs[2])
+    K.AddData(b, vecs[3])
+    return K.End(b)
 
 
 def to_bytes(m: ModelFile) -> bytes:
@@ -361,7 +400,8 @@ def to_bytes(m: ModelFile) -> bytes:
     meta = _offsets_vector(b, kvs)
     producer = b.CreateString(m.producer)
     M.Start(b)
-    M.AddFormatVersion(b, m.format_version)
+    keyed = m.database is not None and (m.database.z_keys is not None or m.database.y_corrections is not None)
+    M.AddFormatVersion(b, max(m.format_version, KEYS_FORMAT_VERSION) if keyed else m.format_version)
     M.AddProducer(b, producer)
     M.AddMetadata(b, meta)
     M.AddSkeleton(b, skel)
@@ -438,6 +478,31 @@ def _read_tensor(t) -> Optional[Tensor]:
                   scale_axis="row" if t.ScaleAxis() == 0 else "col")
 
 
+def _read_latent_keys(k):
+    if k is None:
+        return None
+    from . import keys
+    names = {v: n for n, v in keys.INTERPOLATIONS.items()}
+    return keys.LatentKeys(stride=k.Stride(), interpolation=names[k.Interpolation()],
+                           bits=_np(k.BitsAsNumpy, k.BitsIsNone, np.uint8),
+                           scales=_np(k.ScalesAsNumpy, k.ScalesIsNone, np.float32),
+                           offsets=_np(k.OffsetsAsNumpy, k.OffsetsIsNone, np.float32),
+                           data=_np(k.DataAsNumpy, k.DataIsNone, np.uint8),
+                           mask=_np(k.MaskAsNumpy, k.MaskIsNone, np.uint8))
+
+
+def _read_corrections(c, cols: int):
+    if c is None:
+        return None
+    from .corrections import Corrections
+    frames = _np(c.FramesAsNumpy, c.FramesIsNone, np.uint32)
+    frames = np.zeros(0, np.uint32) if frames is None else frames
+    values = _np(c.ValuesAsNumpy, c.ValuesIsNone, np.int8)
+    return Corrections(frames=frames, scales=_np(c.ScalesAsNumpy, c.ScalesIsNone, np.float32),
+                       column_scales=_np(c.ColumnScalesAsNumpy, c.ColumnScalesIsNone, np.float32),
+                       values=(np.zeros(0, np.int8) if values is None else values).reshape(len(frames), cols))
+
+
 def _read_layout(l) -> Layout:
     segs = []
     for i in range(l.SegmentsLength()):
@@ -479,7 +544,8 @@ def from_bytes(data: bytes) -> ModelFile:
     if d is not None:
         clips = [(d.Clips(i).Name().decode(), d.Clips(i).Start(), d.Clips(i).End()) for i in range(d.ClipsLength())]
         db = Database(frames=d.Frames(), clips=clips, x=_read_tensor(d.X()), z=_read_tensor(d.Z()),
-                      y=_read_tensor(d.Y()))
+                      y=_read_tensor(d.Y()), z_keys=_read_latent_keys(d.ZKeys()),
+                      y_corrections=_read_corrections(d.YCorrections(), m.YLayout().Size()))
     meta = {}
     for i in range(m.MetadataLength()):
         kv = m.Metadata(i)

@@ -177,30 +177,29 @@ def ensure_raw(database: Path, work: Path) -> Path:
 # -- the whole study --------------------------------------------------------------------------
 
 class Runner:
-    """Runs rows as child processes (`study --row NAME`), `jobs` at a time, with a progress
-    line every minute; a failed row is reported and the others go on."""
+    """Runs jobs as child processes, `jobs` at a time, with a progress line every minute; a job is
+    done when its folder holds row.json, and a failed job is reported while the others go on.
+    folder(name) is a job's folder (it gets log.txt), command(name) its command line."""
 
-    def __init__(self, database: Path, work: Path, child_flags: list, jobs: int, log):
-        self.database, self.work, self.flags, self.jobs, self.log = database, work, child_flags, jobs, log
+    def __init__(self, folder, command, jobs: int, log, label: str = "study"):
+        self.folder, self.command, self.jobs, self.log, self.label = folder, command, jobs, log, label
         self.failed = []
 
     def run(self, todo: list) -> None:
-        todo = [r for r in todo if not (self.work / r.name / "row.json").exists()]
+        todo = [n for n in todo if not (self.folder(n) / "row.json").exists()]
         running = {}
         t_print = time.time()
         t0 = time.time()
         total = len(todo)
         while todo or running:
             while todo and len(running) < self.jobs:
-                r = todo.pop(0)
-                (self.work / r.name).mkdir(parents=True, exist_ok=True)
-                logf = open(self.work / r.name / "log.txt", "a")
-                cmd = [sys.executable, "-m", "lmm_train", "study", str(self.database), "--work", str(self.work.parent),
-                       "--row", r.name, *self.flags]
-                running[r.name] = (subprocess.Popen(cmd, stdout=logf, stderr=subprocess.STDOUT, env=os.environ.copy()),
-                                   logf, time.time())
-                self.log(f"study: {r.name} started ({total - len(todo)}/{total}; log "
-                         f"{self.work / r.name / 'log.txt'})")
+                name = todo.pop(0)
+                self.folder(name).mkdir(parents=True, exist_ok=True)
+                log_path = self.folder(name) / "log.txt"
+                logf = open(log_path, "a")
+                running[name] = (subprocess.Popen(self.command(name), stdout=logf, stderr=subprocess.STDOUT,
+                                                  env=os.environ.copy()), logf, time.time())
+                self.log(f"{self.label}: {name} started ({total - len(todo)}/{total}; log {log_path})")
             time.sleep(2)
             for name, (p, logf, t) in list(running.items()):
                 if p.poll() is None:
@@ -208,18 +207,18 @@ class Runner:
                 logf.close()
                 del running[name]
                 if p.returncode == 0:
-                    self.log(f"study: {name} done in {(time.time() - t) / 60:.1f} min")
+                    self.log(f"{self.label}: {name} done in {(time.time() - t) / 60:.1f} min")
                 else:
                     self.failed.append(name)
-                    tail = (self.work / name / "log.txt").read_text().splitlines()[-5:]
-                    self.log(f"study: {name} failed (exit {p.returncode}):\n  " + "\n  ".join(tail))
+                    tail = (self.folder(name) / "log.txt").read_text().splitlines()[-5:]
+                    self.log(f"{self.label}: {name} failed (exit {p.returncode}):\n  " + "\n  ".join(tail))
             if running and time.time() - t_print > 60:
                 t_print = time.time()
                 lines = []
                 for name in running:
-                    tail = [ln for ln in (self.work / name / "log.txt").read_text().splitlines() if ln.strip()]
+                    tail = [ln for ln in (self.folder(name) / "log.txt").read_text().splitlines() if ln.strip()]
                     lines.append(f"{name}: {tail[-1][:110] if tail else 'starting'}")
-                self.log(f"study: {(time.time() - t0) / 60:.0f} min, {len(todo)} rows waiting; " + "; ".join(lines))
+                self.log(f"{self.label}: {(time.time() - t0) / 60:.0f} min, {len(todo)} waiting; " + "; ".join(lines))
 
 
 def load_rows(work: Path, names: list) -> dict:
@@ -267,13 +266,16 @@ def cmd_study(args) -> int:
     ensure_raw(database, work)
     log(f"study: schedule '{name}' ({schedule[0]} iterations, lr x0.99 every {schedule[1]}), {args.jobs} at a time, "
         f"work in {work}")
-    runner = Runner(database, work, [*flags, "--width", str(args.width)], args.jobs, log)
+    child = [*flags, "--width", str(args.width)]
+    runner = Runner(lambda name: work / name, lambda name: [sys.executable, "-m", "lmm_train", "study", str(database),
+                                                            "--work", str(work.parent), "--row", name, *child],
+                    args.jobs, log)
     t = time.time()
-    runner.run(rows(width=args.width))
+    runner.run([r.name for r in rows(width=args.width)])
     results = load_rows(work, [r.name for r in rows(width=args.width)])
     best = best_combination(results)
     if best is not None:
-        runner.run(rows(best, args.width))
+        runner.run([r.name for r in rows(best, args.width)])
     all_rows = rows(best, args.width)
     results = load_rows(work, [r.name for r in all_rows])
     log(f"study: {len(results)}/{len(all_rows)} rows done ({(time.time() - t) / 60:.1f} min this run)")

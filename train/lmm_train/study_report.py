@@ -63,7 +63,7 @@ def bench(binary, work: Path, rows: list, results: dict, holden=None, lmm=None, 
 
 
 def parse_bench(data: dict) -> dict:
-    """{times: {label: {single_ns, batch256_ns (per pose)}}, raw_lookup_ns, context} from the
+    """{times: {label: {single_ns, batch256_ns (per pose), latent_ns}}, raw_lookup_ns, context} from the
     benchmark's JSON (the medians of its repetitions)."""
     times, raw = {}, None
     for b in data["benchmarks"]:
@@ -78,6 +78,8 @@ def parse_bench(data: dict) -> dict:
         t = times.setdefault(key, {})
         if case == "single":
             t["single_ns"] = ns
+        elif case == "latent":
+            t["latent_ns"] = ns
         else:
             t["batch256_ns"] = ns / float(b.get("batch", 256))
     return {"times": times, "raw_lookup_ns": raw, "context": data.get("context", {})}

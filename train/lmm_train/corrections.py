@@ -1,0 +1,52 @@
+"""Pose corrections (schemas/lmm.fbs, Corrections): for the frames whose worst joint the
+decompressor leaves further than a bound from the data, the file stores the difference of the pose
+vectors (int8, one scale per frame), and the runtime adds it after decompressing. A few frames that
+the network cannot reach (a rare pose) then cost their correction's bytes, not a larger network:
+the error bound holds for every frame, as a classic codec's does."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import arith
+
+
+COLUMN_FLOOR = 1e-3  # the smallest column scale: a constant value (a bone offset) needs no finer step
+
+
+@dataclass
+class Corrections:
+    frames: np.ndarray          # [n] uint32, ascending
+    scales: np.ndarray          # [n] float32
+    column_scales: np.ndarray   # [y_size] float32
+    values: np.ndarray          # [n, y_size] int8
+
+    def stored_bytes(self) -> int:
+        return int(self.frames.size * 4 + self.scales.size * 4 + self.column_scales.size * 4 + self.values.size)
+
+
+def correct(y: np.ndarray, true: np.ndarray, frames: np.ndarray) -> Corrections:
+    """The corrections that move pose vectors y [frames, y_size] of `frames` towards the data's
+    (true, same shape): per frame, the difference over each value's standard deviation in the data
+    (the column scales, floored), quantised to int8 with one symmetric scale per frame."""
+    frames = np.asarray(frames, np.int64)
+    true = np.asarray(true, np.float32)
+    columns = np.maximum(true.astype(np.float64).std(axis=0), COLUMN_FLOOR).astype(np.float32)
+    diff = (true[frames] - np.asarray(y, np.float32)[frames]).astype(np.float32)
+    top = np.abs(diff / columns).max(axis=1, initial=0.0)
+    scales = np.where(top > 0, top / arith.INT8_MAX, 1.0).astype(np.float32)
+    step = (scales[:, None] * columns[None, :]).astype(np.float32)
+    q = np.clip(np.rint(diff / step), -arith.INT8_MAX, arith.INT8_MAX).astype(np.int8)
+    return Corrections(frames=frames.astype(np.uint32), scales=scales, column_scales=columns, values=q)
+
+
+def apply(y: np.ndarray, c: Corrections | None) -> np.ndarray:
+    """y with the corrections added, as the runtime adds them (a float32 product, then a sum)."""
+    if c is None or c.frames.size == 0:
+        return y
+    y = np.array(y, np.float32, copy=True)
+    f = c.frames.astype(np.int64)
+    step = (c.scales[:, None] * c.column_scales[None, :]).astype(np.float32)
+    y[f] = (y[f] + (step * c.values.astype(np.float32)).astype(np.float32)).astype(np.float32)
+    return y
