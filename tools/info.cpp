@@ -103,7 +103,8 @@ std::string info_json(const Model& m) {
     }
     j.end_object();
     const CorrectionsInfo& c = d.y_corrections;
-    j.begin_object("y_corrections").value("present", c.present).value("frames", c.frames).value("bytes", c.bytes);
+    j.begin_object("y_corrections").value("present", c.present).value("frames", c.frames);
+    j.value("entries", c.entries).value("bytes", c.bytes);
     j.end_object();
     j.value("bytes", d.x.bytes + d.z.bytes + d.y.bytes + k.bytes + c.bytes);
   }
@@ -156,7 +157,8 @@ void print_info_text(const Model& m) {
                 k.stride ? ("every " + std::to_string(k.stride) + " frames").c_str() : "placed by a mask",
                 interpolation_name(k.interpolation), k.bits_per_key, k.bytes);
   if (d.y_corrections.present)
-    std::printf("  y corrections: %u frames, %zu bytes\n", d.y_corrections.frames, d.y_corrections.bytes);
+    std::printf("  y corrections: %u frames (%u entries), %zu bytes\n", d.y_corrections.frames, d.y_corrections.entries,
+                d.y_corrections.bytes);
 }
 
 }  // namespace

@@ -115,8 +115,9 @@ struct LatentKeysInfo {
 // an error bound (schemas/lmm.fbs, Corrections): decompress_frame(s) add them.
 struct CorrectionsInfo {
   bool present = false;
-  std::uint32_t frames = 0;  // corrected frames
-  std::size_t bytes = 0;     // frames + scales + values, as stored
+  std::uint32_t frames = 0;   // frames corrected
+  std::uint32_t entries = 0;  // corrections (a frame may have more than one, applied in turn)
+  std::size_t bytes = 0;      // frames + scales + values, as stored
 };
 
 struct DatabaseInfo {

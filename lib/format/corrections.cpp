@@ -1,5 +1,6 @@
 // Pose corrections (schemas/lmm.fbs, Corrections): the loader's checks, and the addition of a
-// frame's correction to its decompressed pose, in the order train/lmm_train/corrections.py uses.
+// frame's corrections (one or more entries, in order) to its decompressed pose, as
+// train/lmm_train/corrections.py adds them.
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -27,7 +28,7 @@ Status check_corrections(const fb::Corrections* c, std::uint32_t frames, std::ui
     const auto k = static_cast<flatbuffers::uoffset_t>(i);
     const std::uint32_t f = c->frames()->Get(k);
     if (f >= frames) return invalid(kWhat, ": frame ", f, " is past the database's ", frames);
-    if (i > 0 && f <= c->frames()->Get(k - 1))
+    if (i > 0 && f < c->frames()->Get(k - 1))
       return invalid(kWhat, ": frames must ascend; ", f, " follows ", c->frames()->Get(k - 1));
     const float s = c->scales()->Get(k);
     if (!(std::isfinite(s) && s > 0.0f && s <= kMaxCorrectionScale))
@@ -52,7 +53,9 @@ Status check_corrections(const fb::Corrections* c, std::uint32_t frames, std::ui
   view->count = static_cast<std::uint32_t>(n);
   view->cols = y_size;
   info->present = true;
-  info->frames = view->count;
+  info->entries = view->count;
+  info->frames = 1;
+  for (std::uint32_t i = 1; i < view->count; ++i) info->frames += view->frames[i] != view->frames[i - 1];
   info->bytes = std::size_t(n) * (sizeof(std::uint32_t) + sizeof(float) + y_size) + y_size * sizeof(float);
   return Status::success();
 }
@@ -60,12 +63,12 @@ Status check_corrections(const fb::Corrections* c, std::uint32_t frames, std::ui
 void correct_pose(const CorrectionsView& c, std::uint32_t frame, float* y) noexcept {
   if (c.count == 0) return;
   const std::uint32_t* end = c.frames + c.count;
-  const std::uint32_t* it = std::lower_bound(c.frames, end, frame);
-  if (it == end || *it != frame) return;
-  const std::size_t i = std::size_t(it - c.frames);
-  const float s = c.scales[i];
-  const std::int8_t* q = c.values + i * c.cols;
-  for (std::uint32_t k = 0; k < c.cols; ++k) y[k] = y[k] + (s * c.column_scales[k]) * static_cast<float>(q[k]);
+  for (const std::uint32_t* it = std::lower_bound(c.frames, end, frame); it != end && *it == frame; ++it) {
+    const std::size_t i = std::size_t(it - c.frames);
+    const float s = c.scales[i];
+    const std::int8_t* q = c.values + i * c.cols;
+    for (std::uint32_t k = 0; k < c.cols; ++k) y[k] = y[k] + (s * c.column_scales[k]) * static_cast<float>(q[k]);
+  }
 }
 
 }  // namespace lmm::detail

@@ -42,7 +42,8 @@ Status mask_keys(const flatbuffers::Vector<std::uint8_t>* mask, std::uint32_t fr
                  std::vector<std::uint32_t>& out) {
   const std::uint64_t bytes = (std::uint64_t(frames) + 7) / 8;
   if (length(mask) != bytes)
-    return invalid(kWhat, ": stride 0 and a mask of ", length(mask), " bytes, expected ", bytes, " (one bit per frame)");
+    return invalid(kWhat, ": stride 0 and a mask of ", length(mask), " bytes, expected ", bytes,
+                   " (one bit per frame)");
   for (std::uint32_t f = 0; f < frames; ++f)
     if ((mask->Get(f / 8) >> (f % 8)) & 1u) out.push_back(f);
   if (frames % 8 != 0 && (mask->Get(frames / 8) >> (frames % 8)) != 0)

@@ -110,7 +110,7 @@ void keyed_latent(const KeysView& k, std::uint32_t frame, float* dst) noexcept;
 // Checks the database's Corrections (present) and fills the info and the view (keys.cpp).
 Status check_corrections(const fb::Corrections* c, std::uint32_t frames, std::uint32_t y_size, CorrectionsInfo* info,
                          CorrectionsView* view);
-// Adds frame `frame`'s correction, if it has one, to its pose vector y (cols floats).
+// Adds frame `frame`'s corrections, if it has any, to its pose vector y (cols floats), in order.
 void correct_pose(const CorrectionsView& c, std::uint32_t frame, float* y) noexcept;
 // Repacks every float network for the kernels.
 Status pack_networks(Model::Impl& impl, const LoadOptions& options);

@@ -107,6 +107,7 @@ TEST(Golden, KeyedLatentsAreTheTrainersBitForBit) {
       const LatentKeysInfo& k = m->database().z_keys;
       ASSERT_TRUE(k.present);
       EXPECT_FALSE(m->database().z.present);
+      EXPECT_EQ(m->database().y_corrections.entries, 4u);  // frame 7 twice
       EXPECT_EQ(m->database().y_corrections.frames, 3u);
       EXPECT_EQ(k.stride, stride);
       EXPECT_EQ(k.keys, keys);
@@ -121,8 +122,12 @@ TEST(Golden, KeyedLatentsAreTheTrainersBitForBit) {
         ASSERT_TRUE(database_features(*m, f, x).ok());
         ASSERT_TRUE(decompress(*m, x, z, ws, expected).ok());
         ASSERT_TRUE(decompress_frame(*m, f, ws, y).ok());
-        for (std::size_t i = 0; i < y.size(); ++i)
-          ASSERT_EQ(y[i], expected[i] + fix[f * y.size() + i]) << "frame " << f << " value " << i;
+        for (std::size_t e = 0; e < fix.size() / (1 + y.size()); ++e) {  // the frame's corrections, in order
+          const float* row = fix.data() + e * (1 + y.size());
+          if (std::uint32_t(row[0]) != f) continue;
+          for (std::size_t i = 0; i < y.size(); ++i) expected[i] = expected[i] + row[1 + i];
+        }
+        for (std::size_t i = 0; i < y.size(); ++i) ASSERT_EQ(y[i], expected[i]) << "frame " << f << " value " << i;
       }
     }
   }

@@ -237,3 +237,12 @@ def test_broken_corrections_are_refused_naming_the_field(case, tmp_path, run_lmm
     assert r.returncode != 0 and "y_corrections" in r.stderr and message in r.stderr, r.stderr
     lmmfile.write(tmp_path / "ok.lmm", corrected_model())
     run_lmm("verify", tmp_path / "ok.lmm")
+
+
+def test_the_trainers_bit_limit_is_the_loaders():
+    import re
+    from conftest import REPO
+    text = (REPO / "lib/format/bounds.h").read_text()
+    assert int(re.search(r"kMaxKeyBits = (\d+);", text).group(1)) == keys.MAX_BITS
+    with pytest.raises(Exception, match="bits per key"):
+        keys.allocate_bits(np.ones(4), 4 * keys.MAX_BITS + 1)

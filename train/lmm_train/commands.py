@@ -183,15 +183,24 @@ def _keyed_latents(args, db, ck, z, decompressor, x_t) -> tuple:
 
 def _corrections(db, model, bound_cm: float) -> tuple:
     """(the Corrections of the frames whose worst joint the exported model leaves more than
-    bound_cm off, a metadata note), measured with the runtime's arithmetic."""
+    bound_cm off, a metadata note), measured with the runtime's arithmetic: a frame still off after
+    its correction (int8 steps are coarse where the difference is large) is corrected again, up to
+    corrections.ROUNDS times."""
     from . import corrections, evaluate
     y = evaluate.decompress_all(model)
-    worst = evaluate.pose_errors(y, db.y, db.parents)[0].reshape(db.frames, -1).max(axis=1)
-    fixes = corrections.correct(y, db.y, np.nonzero(worst > bound_cm)[0])
-    after = evaluate.pose_errors(corrections.apply(y, fixes)[fixes.frames.astype(np.int64)],
-                                 db.y[fixes.frames.astype(np.int64)], db.parents)[0]
-    note = (f"{fixes.frames.size} frames over {bound_cm:g} cm corrected ({fixes.stored_bytes()} bytes); their worst "
-            f"joint after: {after.max(initial=0.0):.3f} cm")
+    worst = lambda y, f: evaluate.pose_errors(y[f], db.y[f], db.parents)[0].reshape(len(f), -1).max(axis=1)  # noqa
+    frames = np.arange(db.frames)
+    rounds = []
+    for _ in range(corrections.ROUNDS):
+        frames = frames[worst(y, frames) > bound_cm]
+        if frames.size == 0:
+            break
+        rounds.append(corrections.correct(y, db.y, frames))
+        y = corrections.apply(y, rounds[-1])
+    fixes = corrections.merge(rounds, db.y.shape[1])
+    left = worst(y, fixes.frames.astype(np.int64)) if fixes.frames.size else np.zeros(0)
+    note = (f"{np.unique(fixes.frames).size} frames over {bound_cm:g} cm corrected in {len(rounds)} rounds "
+            f"({fixes.stored_bytes()} bytes); their worst joint after: {left.max(initial=0.0):.3f} cm")
     _log(f"export: {note}")
     return fixes, note
 

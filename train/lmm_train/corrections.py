@@ -13,11 +13,12 @@ from . import arith
 
 
 COLUMN_FLOOR = 1e-3  # the smallest column scale: a constant value (a bone offset) needs no finer step
+ROUNDS = 4           # export --max-error corrects a frame at most this many times
 
 
 @dataclass
 class Corrections:
-    frames: np.ndarray          # [n] uint32, ascending
+    frames: np.ndarray          # [n] uint32, ascending; a frame listed again is corrected again, in order
     scales: np.ndarray          # [n] float32
     column_scales: np.ndarray   # [y_size] float32
     values: np.ndarray          # [n, y_size] int8
@@ -41,12 +42,25 @@ def correct(y: np.ndarray, true: np.ndarray, frames: np.ndarray) -> Corrections:
     return Corrections(frames=frames.astype(np.uint32), scales=scales, column_scales=columns, values=q)
 
 
+def merge(rounds: list, y_size: int) -> Corrections:
+    """One Corrections of several rounds (each correcting what the ones before left), a frame's
+    entries in round order."""
+    if not rounds:
+        return Corrections(frames=np.zeros(0, np.uint32), scales=np.zeros(0, np.float32),
+                           column_scales=np.ones(y_size, np.float32), values=np.zeros((0, y_size), np.int8))
+    frames = np.concatenate([r.frames for r in rounds])
+    order = np.argsort(frames, kind="stable")
+    return Corrections(frames=frames[order], scales=np.concatenate([r.scales for r in rounds])[order],
+                       column_scales=rounds[0].column_scales,
+                       values=np.concatenate([r.values for r in rounds])[order])
+
+
 def apply(y: np.ndarray, c: Corrections | None) -> np.ndarray:
-    """y with the corrections added, as the runtime adds them (a float32 product, then a sum)."""
+    """y with the corrections added, as the runtime adds them (a float32 product, then a sum; a
+    frame's entries one after another)."""
     if c is None or c.frames.size == 0:
         return y
     y = np.array(y, np.float32, copy=True)
-    f = c.frames.astype(np.int64)
     step = (c.scales[:, None] * c.column_scales[None, :]).astype(np.float32)
-    y[f] = (y[f] + (step * c.values.astype(np.float32)).astype(np.float32)).astype(np.float32)
+    np.add.at(y, c.frames.astype(np.int64), (step * c.values.astype(np.float32)).astype(np.float32))
     return y

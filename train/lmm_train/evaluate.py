@@ -188,7 +188,7 @@ def summary(model: lmmfile.ModelFile, raw: lmmfile.ModelFile, y_pred: np.ndarray
         "database_bytes": int(database_bytes),
         "latent_bytes": int(z_bytes),
         "correction_bytes": int(fix_bytes),
-        "corrected_frames": int(fixes.frames.size) if fixes is not None else 0,
+        "corrected_frames": int(np.unique(fixes.frames).size) if fixes is not None else 0,
         "compression_ratio": float(raw_bytes / compressed),
         "x_dtype": DTYPE_NAMES[model.database.x.dtype],
         "z_dtype": "keys" if model.database.z_keys is not None else DTYPE_NAMES[model.database.z.dtype],

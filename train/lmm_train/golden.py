@@ -97,7 +97,7 @@ def write_keys_case(out: Path, name: str, stride: int, interpolation: str, seed:
     """A model whose latents are keys (three clips, one of a single frame; bit widths 0 to 8), with
     every frame's z as the trainer decodes it (NAME.z.f32), which the runtime must reproduce bit
     for bit (integer fields, then the same float operations in the same order), and pose
-    corrections on three frames (NAME.fix.f32: what each frame's pose gains). Returns the keys."""
+    corrections (NAME.fix.f32: per entry, the frame and what its pose gains). Returns the keys."""
     from . import corrections, keys
     z_size, clips = 9, [("a", 0, 23), ("b", 23, 24), ("c", 24, 61)]
     frames = clips[-1][2]
@@ -113,14 +113,17 @@ def write_keys_case(out: Path, name: str, stride: int, interpolation: str, seed:
     scales, offsets = keys.grid(values, bits)
     k = keys.encode(values, kf, clips, stride, interpolation, bits, scales, offsets, frames)
     m.database.clips, m.database.z, m.database.z_keys = clips, None, k
-    # Pose corrections on three frames: NAME.fix.f32 holds what each frame's pose gains (zeros elsewhere).
+    # Pose corrections, frame 7 corrected twice: NAME.fix.f32 holds one row per entry, in order: the
+    # frame, then what each pose value gains.
     y_size = m.y_layout.size
     y = rng.normal(size=(frames, y_size)).astype(np.float32)
-    fixes = corrections.correct(y, y + rng.normal(size=y.shape).astype(np.float32), np.array([0, 7, frames - 1]))
+    fixes = corrections.correct(y, y + rng.normal(size=y.shape).astype(np.float32), np.array([0, 7, 7, frames - 1]))
     m.database.y_corrections = fixes
     lmmfile.write(out / f"{name}.lmm", m)
     keys.decode(k, clips, frames).tofile(out / f"{name}.z.f32")
-    (corrections.apply(np.zeros((frames, y_size), np.float32), fixes)).tofile(out / f"{name}.fix.f32")
+    gains = (fixes.scales[:, None] * fixes.column_scales[None, :]).astype(np.float32) * fixes.values.astype(np.float32)
+    np.concatenate([fixes.frames[:, None].astype(np.float32), gains], axis=1).astype(np.float32).tofile(
+        out / f"{name}.fix.f32")
     return len(kf)
 
 

@@ -104,6 +104,16 @@ def variants() -> list:
     return out
 
 
+def selected(patterns: list) -> list:
+    """The variants whose names match any of the shell-style patterns (all without patterns)."""
+    import fnmatch
+    out = [v for v in variants() if not patterns or any(fnmatch.fnmatchcase(v.name, p) for p in patterns)]
+    if not out:
+        raise UserError(f"--only {' '.join(patterns)}: no variant matches (variants: "
+                        f"{', '.join(v.name for v in variants())})")
+    return out
+
+
 def find(name: str) -> Variant:
     for v in variants():
         if v.name == name:
@@ -206,7 +216,8 @@ def prepare(args, work: Path, log) -> dict:
         raise UserError(f"{sets['demo']}: no such database (./run rate-distortion builds the demo's)")
     acl = work / "acl4.npz"
     if not acl.exists():
-        _verb(["database", *data.demo_files(args.data, data.ACL_TAKES), "--out", acl])
+        _verb(["database", *data.demo_files(args.data, data.ACL_TAKES), "--out", acl,
+               *(["--max-frames", args.max_frames] if args.max_frames else [])])
     sets["acl4"] = acl
     raws = {}
     for name, db in sets.items():
@@ -242,32 +253,37 @@ def cmd_rate_distortion(args) -> int:
     child = [sys.executable, "-m", "lmm_train", "rate-distortion", args.database, "--work", str(work), "--lmm",
              args.lmm, "--iterations", str(args.iterations)] + (["--fit", args.fit] if args.fit else []) + \
         (["--data", args.data] if args.data else [])
+    chosen = selected(args.only)
 
     def folder(step):
         kind, _, rest = step.partition(":")
         return work / "tunes" / rest if kind == "tune" else work / Path(*rest.split(":"))
     runner = Runner(folder, lambda step: [*child, "--step", step], args.jobs, log, label="rate-distortion")
-    runner.run([f"tune:{t}" for t in tunes])
-    runner.run([f"export:{d}:{v.name}" for d in DATASETS for v in variants() if d in v.datasets])
+    runner.run([f"tune:{t}" for t in tunes if any(v.fit == t for v in chosen)])
+    chosen = [v for v in chosen if f"tune:{v.fit}" not in runner.failed]  # a failed tune's are not exported
+    runner.run([f"export:{d}:{v.name}" for d in DATASETS for v in chosen if d in v.datasets])
     if runner.failed:
         raise UserError(f"steps failed: {', '.join(runner.failed)} (their log.txt in {work}); rerun to retry them")
-    rows = [json.loads((work / d / v.name / "row.json").read_text()) for d in DATASETS for v in variants()
+    rows = [json.loads((work / d / v.name / "row.json").read_text()) for d in DATASETS for v in chosen
             if d in v.datasets]
     times = None
     if args.bench:
-        times = bench(args.bench, work, p["raws"]["demo"], args.bench_time, args.rebench, log)
+        times = bench(args.bench, work, chosen, p["raws"]["demo"], args.bench_time, args.rebench, log)
     from . import ratedist_report
     ratedist_report.write(Path(args.out), rows, times, p, args, log)
     return 0
 
 
-def bench(binary: str, work: Path, raw: Path, seconds: float, rerun: bool, log) -> dict:
+def bench(binary: str, work: Path, chosen: list, raw: Path, seconds: float, rerun: bool, log) -> dict:
     """Every model timed in one lmm_bench_models run (single pose, batch 256, the latent alone),
     medians of 3 repetitions, labelled DATASET.VARIANT; kept in WORK/bench.json."""
     from .study_report import parse_bench
     out = work / "bench.json"
+    labels = {f"{d}.{v.name}" for d in DATASETS for v in chosen if d in v.datasets}
+    if not rerun and out.exists() and not labels <= set(parse_bench(json.loads(out.read_text()))["times"]):
+        rerun = True  # other variants than the cached run's
     if rerun or not out.exists():
-        models = [f"{d}.{v.name}={work / d / v.name / 'model.lmm'}" for d in DATASETS for v in variants()
+        models = [f"{d}.{v.name}={work / d / v.name / 'model.lmm'}" for d in DATASETS for v in chosen
                   if d in v.datasets]
         log(f"rate-distortion: timing {len(models)} models")
         subprocess.run([binary, "--raw", str(raw), *models, f"--benchmark_min_time={seconds}",
@@ -293,5 +309,9 @@ def add_verb(sub) -> None:
     s.add_argument("--bench", help="lmm_bench_models: time every model (else the table has no times)")
     s.add_argument("--bench-time", type=argtypes.positive, default=0.2, help="seconds per case and repetition")
     s.add_argument("--rebench", action="store_true", help="time again even where the work folder has times")
+    s.add_argument("--only", action="append", default=[], metavar="PATTERN",
+                   help="the variants whose names match (shell-style, repeatable; default all)")
+    s.add_argument("--max-frames", type=argtypes.positive_int, help="read at most this many frames of each of ACL's "
+                   "takes (tests)")
     s.add_argument("--step", help="run one step in this process (tune:NAME or export:DATASET:VARIANT), then stop")
     s.set_defaults(func=cmd_rate_distortion)
