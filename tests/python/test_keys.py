@@ -54,6 +54,17 @@ def test_bits_go_where_they_lower_the_error_most():
         keys.allocate_bits(imp, 33)
 
 
+def test_adaptive_keys_go_where_the_latent_bends_and_respect_the_gap():
+    z = np.zeros((61, 2))
+    z[:, 0] = np.arange(61) * 0.1      # a straight line: no key needed but for the gap
+    z[40, 1] = 1.0                     # a spike in clip c
+    kf = keys.adaptive_key_frames(z, CLIPS, np.array([1.0, 1.0]), tolerance=0.1, max_gap=16)
+    assert {0, 22, 23, 24, 40, 60} <= set(kf.tolist())
+    assert np.diff(kf).max() <= 16
+    loose = keys.adaptive_key_frames(z, CLIPS, np.array([1.0, 1.0]), tolerance=2.0, max_gap=100)
+    assert 40 not in loose and set(loose.tolist()) == {0, 22, 23, 24, 60}
+
+
 def test_window_matrix_is_the_runtime_rule_on_one_clip():
     pos, m = keys.window_matrix(4, "hermite")
     assert m.shape == (13, 4) and list(pos) == [0, 4, 8, 12]
@@ -177,6 +188,18 @@ def test_refining_the_keys_lowers_the_error_the_runtime_measures(tiny, run_lmm):
                                  tiny / "raw.lmm", "--json").stdout)
     assert refined["mean_joint_error_cm"] < plain["mean_joint_error_cm"]
     assert refined["latent_bytes"] == plain["latent_bytes"]
+
+
+def test_adaptive_keys_export_as_a_mask_the_runtime_reads(tiny, run_lmm):
+    model = _export(tiny, "adaptive", "--adaptive-keys", "0.5")
+    k = lmmfile.read(model).database.z_keys
+    assert k.stride == 0 and k.mask is not None
+    info = json.loads(run_lmm("info", model, "--json").stdout)["database"]["z_keys"]
+    assert info["stride"] == 0 and info["keys"] == int(np.unpackbits(k.mask).sum())
+    cpp = json.loads(run_lmm("compare", model, tiny / "raw.lmm", "--json").stdout)
+    r = subprocess.run([sys.executable, "-m", "lmm_train", "evaluate", str(model), str(tiny / "raw.lmm"), "--json"],
+                       capture_output=True, text=True, check=True)
+    assert abs(json.loads(r.stdout)["mean_joint_error_cm"] - cpp["mean_joint_error_cm"]) < 0.01
 
 
 def test_other_keys_than_the_trained_ones_are_allocated_at_export(tiny):

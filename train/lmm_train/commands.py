@@ -149,7 +149,7 @@ def _keyed_latents(args, db, ck, z, decompressor, x_t) -> tuple:
     import torch
     from . import keys, keytrain, torchfk
     trained = ck.get("keys") or {}
-    stride = args.key_stride or trained.get("stride")
+    stride = args.key_stride or trained.get("stride") or 4
     interpolation = args.interpolation or trained.get("interpolation", "linear")
     bits = args.key_bits or (sum(trained["bits"]) if trained else 8 * z.shape[1])
     net = keytrain.RuntimeNetwork(decompressor)
@@ -164,7 +164,11 @@ def _keyed_latents(args, db, ck, z, decompressor, x_t) -> tuple:
     same = trained and (trained["stride"], trained["interpolation"], sum(trained["bits"])) == (
         stride, interpolation, bits)
     state = trained if same else keytrain.key_state(positions, X, z, db.clips, stride, interpolation, bits)
-    kf = keys.key_frames(db.clips, stride)
+    if args.adaptive_keys:  # placed by a mask where the latent needs them, at most 4 strides apart
+        gain = keytrain.sensitivity(positions, X, z)
+        kf = keys.adaptive_key_frames(z, db.clips, gain, args.adaptive_keys / 100, 4 * stride)
+    else:
+        kf = keys.key_frames(db.clips, stride)
     values = z[kf]
     if args.refine_keys:
         idx, w = keys.weights(db.frames, kf, db.clips, interpolation)
@@ -174,9 +178,11 @@ def _keyed_latents(args, db, ck, z, decompressor, x_t) -> tuple:
         values = keytrain.refine(decode, fk, X, Y, target, torch.as_tensor(np.asarray(ck["norm"]["y_std"])), values,
                                  idx, w, state, args.refine_keys, args.refine_lr, args.refine_tail / 100, log=_log)
     grid = [np.asarray(state[k]) for k in ("bits", "scales", "offsets")]
-    z_keys = keys.encode(values, kf, db.clips, stride, interpolation, grid[0].astype(np.uint8),
-                         grid[1].astype(np.float32), grid[2].astype(np.float32), db.frames)
-    note = (f"keys every {stride} frames ({len(kf)} keys), {interpolation}, {bits} bits per key "
+    z_keys = keys.encode(values, kf, db.clips, 0 if args.adaptive_keys else stride, interpolation,
+                         grid[0].astype(np.uint8), grid[1].astype(np.float32), grid[2].astype(np.float32), db.frames)
+    placed = (f"placed where the latent strays {args.adaptive_keys:g} cm from a line" if args.adaptive_keys else
+              f"every {stride} frames")
+    note = (f"keys {placed} ({len(kf)} keys), {interpolation}, {bits} bits per key "
             f"({'trained' if same else 'allocated at export'}), refined {args.refine_keys} steps")
     return z_keys, note
 
@@ -280,7 +286,8 @@ def cmd_export(args) -> int:
         return 0
     if args.fit is None:
         raise UserError("export: give the fit folder (or --raw-only for raw.lmm alone)")
-    keyed = bool(args.key_stride) or bool(fit.load_checkpoint(fit.checkpoint_path(args.fit)).get("keys"))
+    keyed = bool(args.key_stride or args.adaptive_keys) or bool(
+        fit.load_checkpoint(fit.checkpoint_path(args.fit)).get("keys"))
     if keyed:  # the compressor's latents of this database (it may be another than the fit's)
         ck = fit.load_checkpoint(fit.checkpoint_path(args.fit))
         z = fit.checkpoint_latents(db, ck)
@@ -630,6 +637,10 @@ def _add_export(sub) -> None:
                         "8 per value)")
     e.add_argument("--interpolation", choices=["linear", "hermite"],
                    help="between keys (default: the finetune-keys fit's, else linear)")
+    e.add_argument("--adaptive-keys", type=argtypes.positive, metavar="CM",
+                   help="place the keys where the latent needs them instead of every stride frames: where it strays "
+                        "further than this (as an estimated joint displacement) from the line between its keys, "
+                        "at most 4 strides apart (a mask of one bit per frame)")
     e.add_argument("--refine-keys", type=argtypes.count, default=0, metavar="STEPS",
                    help="optimise the stored keys against the exported decompressor for this many passes over the "
                         "database (default 0)")

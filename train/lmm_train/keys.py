@@ -62,6 +62,33 @@ def key_frames(clips: list, stride: int) -> np.ndarray:
     return np.unique(np.concatenate(out).astype(np.int64)) if out else np.zeros(0, np.int64)
 
 
+def adaptive_key_frames(z: np.ndarray, clips: list, gain: np.ndarray, tolerance: float, max_gap: int) -> np.ndarray:
+    """Keys placed where the latent needs them, as a codec drops keys: per clip, from its first and
+    last frame, the interval whose worst frame is furthest from the straight line between its keys
+    is split at that frame (Douglas-Peucker) while that distance exceeds `tolerance` or the
+    interval is longer than `max_gap`. The distance of a frame is its estimated joint displacement
+    sqrt(sum_d gain_d (z_d - line_d)^2), gain the sensitivity of the pose to each dimension."""
+    g = np.asarray(gain, np.float64)
+    z = np.asarray(z, np.float64)
+    out = []
+    for _, start, end in clips:
+        todo, chosen = [(start, end - 1)], {start, end - 1}
+        while todo:
+            a, b = todo.pop()
+            if b - a < 2:
+                continue
+            t = (np.arange(a + 1, b) - a) / (b - a)
+            line = z[a] + t[:, None] * (z[b] - z[a])
+            d = np.sqrt((np.square(z[a + 1:b] - line) * g).sum(axis=1))
+            i = int(np.argmax(d))
+            if d[i] > tolerance or b - a > max_gap:
+                m = a + 1 + i if d[i] > tolerance else (a + b) // 2
+                chosen.add(m)
+                todo += [(a, m), (m, b)]
+        out.append(sorted(chosen))
+    return np.array(sorted({f for c in out for f in c}), np.int64)
+
+
 def clip_bounds(keys: np.ndarray, clips: list) -> tuple:
     """Per key, (is a clip's first frame, is a clip's last frame)."""
     first = np.isin(keys, [c[1] for c in clips])

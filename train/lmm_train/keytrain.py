@@ -135,10 +135,9 @@ def frame_worst(positions, X, z: np.ndarray, target) -> np.ndarray:
     return np.concatenate(out)
 
 
-def importance(positions, X, z: np.ndarray, frames: int = 4096, seed: int = 0) -> np.ndarray:
-    """Per latent dimension, how much a quantisation step over its range moves the pose: the mean
-    squared joint displacement when the dimension moves by 1% of its range, times the range
-    squared over that step squared (so importance_d 4^-b is the distortion of b bits)."""
+def sensitivity(positions, X, z: np.ndarray, frames: int = 4096, seed: int = 0) -> np.ndarray:
+    """Per latent dimension d, g_d: the mean squared joint displacement (m^2) per unit of z_d
+    squared, measured by moving z_d by 1% of its range on a fixed sample of frames."""
     import torch
     rows = np.random.default_rng(seed).choice(len(z), size=min(len(z), frames), replace=False)
     Xs, Z = X[rows], torch.as_tensor(z[rows])
@@ -151,8 +150,14 @@ def importance(positions, X, z: np.ndarray, frames: int = 4096, seed: int = 0) -
             moved = Z.clone()
             moved[:, d] += float(step)
             dp = positions(Xs, moved) - base
-            out[d] = float(dp.square().sum(-1).mean()) / step ** 2 * span[d] ** 2
+            out[d] = float(dp.square().sum(-1).mean()) / step ** 2
     return out
+
+
+def importance(positions, X, z: np.ndarray) -> np.ndarray:
+    """Per latent dimension, how much a quantisation step over its range moves the pose: the
+    sensitivity times the range squared (so importance_d 4^-b is the distortion of b bits)."""
+    return sensitivity(positions, X, z) * np.square(np.maximum(z.max(0) - z.min(0), 1e-6))
 
 
 def key_state(positions, X, z: np.ndarray, clips: list, stride: int, interpolation: str, bits_per_key: int) -> dict:

@@ -12,7 +12,9 @@ The schemes (each a line of the curve):
   ... + refined     and the stored keys optimised against the exported decompressor
                     (export --refine-keys);
   ..., max 4 cm     and the poses of the frames still further than 4 cm off corrected
-                    (export --max-error 4), so that no frame is.
+                    (export --max-error 4), so that no frame is;
+  keys placed adaptively   where the latent strays from the line between keys (export
+                    --adaptive-keys), instead of every k frames.
 Every model is exported by the trainer's own verbs and measured by the C++ runtime (`lmm
 compare`, `lmm_bench_models`), each step a child process, two at a time; a step is done when its
 row.json exists, so a killed run resumes where it stopped."""
@@ -39,6 +41,7 @@ DATASETS = {"acl4": "ACL's four LaFAN1 takes (60 Hz, not mirrored)", "demo": "th
 BASE_SCHEDULE = (40000, 200)   # the demo's fit: iterations, lr decay 0.99 every N
 REFINE_STEPS = 30
 BOUND = 4.0  # cm: the bounded variants correct every frame whose worst joint is further off
+ADAPTIVE = (1.5, 3.0)  # cm: the adaptive variants' tolerances (export --adaptive-keys)
 
 
 @dataclass(frozen=True)
@@ -81,6 +84,7 @@ class Variant:
                 "interpolation": value("--interpolation", t.interpolation if t else "linear") if stride else None,
                 "weights": "all int8" if "--all-int8" in f or (t and t.all_int8) else "int8, layer 1 float32",
                 "refine_steps": int(value("--refine-keys", 0)),
+                "adaptive_tolerance_cm": float(value("--adaptive-keys")) if "--adaptive-keys" in f else None,
                 "max_error_bound_cm": float(value("--max-error")) if "--max-error" in f else None,
                 "z": value("--z-dtype", "i8") if not stride else "keys"}
 
@@ -101,6 +105,9 @@ def variants() -> list:
         out.append(Variant(f"ft-{t.name}-refined", scheme + ", refined", t.name, refine))
         out.append(Variant(f"ft-{t.name}-refined-max{BOUND:g}", scheme + f", refined, max {BOUND:g} cm", t.name,
                            (*refine, "--max-error", str(BOUND)), datasets=("acl4",)))
+    for tol in ADAPTIVE:
+        out.append(Variant(f"ft-k4-b192-adaptive{tol:g}-refined", "keys placed adaptively, fine-tuned, refined",
+                           "k4-b192", ("--adaptive-keys", str(tol), *refine)))
     return out
 
 

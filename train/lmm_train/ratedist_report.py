@@ -45,7 +45,9 @@ def table(rows: list) -> list:
              "p99 cm | max cm | ns per pose | batch 256 ns | latent ns |",
              "|---|---|---:|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for r in sorted(rows, key=lambda r: (r["scheme"], r["pose_bytes_per_frame"])):
-        lines.append(f"| {r['scheme']} | {r['variant']} | {r['stride'] or 'every frame'} | "
+        every = (f"adaptive, {r['adaptive_tolerance_cm']:g} cm" if r.get("adaptive_tolerance_cm") else
+                 r["stride"] or "every frame")
+        lines.append(f"| {r['scheme']} | {r['variant']} | {every} | "
                      f"{_f(r['bits_per_key'], '{}')} | {r['weights']} | {r['pose_bytes_per_frame']:.2f} | "
                      f"{r['x_bytes_per_frame']:.2f} | {r['mean_joint_error_cm']:.3f} | {r['p99_joint_error_cm']:.2f} | "
                      f"{r['max_joint_error_cm']:.2f} | {_f(r['ns_per_pose'], '{:,.0f}')} | "
