@@ -269,3 +269,14 @@ def test_the_trainers_bit_limit_is_the_loaders():
     assert int(re.search(r"kMaxKeyBits = (\d+);", text).group(1)) == keys.MAX_BITS
     with pytest.raises(Exception, match="bits per key"):
         keys.allocate_bits(np.ones(4), 4 * keys.MAX_BITS + 1)
+
+
+def test_export_compresses_another_database_than_the_fits(tiny, tmp_path, run_lmm):
+    from lmm_train.cli import main
+    other = database.build([str(data.data_dir() / "lafan1/walk4_subject1.bvh")], skeleton.SkeletonConfig(),
+                           target_fps=None, max_frames=150, log=lambda m: None)
+    other.save(tmp_path / "other.npz")
+    assert main(["export", str(tmp_path / "other.npz"), str(tiny / "fit"), "--out", str(tmp_path), "--compact"]) == 0
+    m = lmmfile.read(tmp_path / "model.lmm")
+    assert m.database.frames == other.frames and m.database.z.rows == other.frames
+    run_lmm("compare", tmp_path / "model.lmm", tmp_path / "raw.lmm")

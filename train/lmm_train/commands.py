@@ -292,7 +292,7 @@ def cmd_export(args) -> int:
         ck = fit.load_checkpoint(fit.checkpoint_path(args.fit))
         z = fit.checkpoint_latents(db, ck)
     else:
-        ck, z = fit.fit_latents(db, args.fit, log=_log)
+        ck, z = fit.fit_latents(db, args.fit, log=_log, any_database=True)
     nets = export.networks_from_checkpoint(ck, z.shape[1])
     extra = _extra_networks(args, db, z)
     networks = [nets["decompressor"]] + ([nets["compressor"]] if args.with_compressor else [])

@@ -478,9 +478,11 @@ def checkpoint_path(fit) -> Path:
     return Path(fit) / "checkpoint.pt" if Path(fit).is_dir() else Path(fit)
 
 
-def fit_latents(db: Database, fit, log=print) -> tuple:
+def fit_latents(db: Database, fit, log=print, any_database: bool = False) -> tuple:
     """(checkpoint, z of every database frame) of a decompressor fit (its folder or checkpoint):
-    its latent.npy, or the checkpoint's compressor run over the database when there is none."""
+    its latent.npy, or the checkpoint's compressor run over the database when there is none, or
+    (any_database: export, which may compress another database than the fit's) when latent.npy
+    is of another database."""
     path = checkpoint_path(fit)
     ck = load_checkpoint(path)
     if "compressor" not in ck or "decompressor" not in ck:
@@ -490,6 +492,10 @@ def fit_latents(db: Database, fit, log=print) -> tuple:
     latent_path = path.parent / "latent.npy"
     if latents_match(path.parent, ck):
         z = np.load(latent_path)
+        if any_database and z.shape[0] != db.frames:
+            log(f"{latent_path} holds {z.shape[0]} latents, the database {db.frames} frames: computing its latents "
+                "with the checkpoint's compressor")
+            z = checkpoint_latents(db, ck)
     else:
         if ck.get("qat"):
             raise UserError(f"{latent_path}: missing, or from another run than {path} (iteration {ck['iteration']}); "

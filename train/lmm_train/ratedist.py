@@ -98,6 +98,13 @@ def variants() -> list:
     refine = ("--refine-keys", str(REFINE_STEPS))
     out.append(Variant("base-k4-b192-refined", "keys, refined", "base",
                        ("--int8", "--x-dtype", "i8", "--key-stride", "4", "--key-bits", "192", *refine)))
+    # Fewer keys with more bits each, and all-int8 weights, refined: on ACL's takes only.
+    for stride, bits, all_int8 in ((8, 192, False), (8, 256, False), (4, 192, True), (8, 192, True)):
+        weights = ("--all-int8",) if all_int8 else ()
+        out.append(Variant(f"base{'-all' if all_int8 else ''}-k{stride}-b{bits}-refined",
+                           "keys, refined" + (" (all int8)" if all_int8 else ""), "base",
+                           ("--int8", *weights, "--x-dtype", "i8", "--key-stride", str(stride), "--key-bits",
+                            str(bits), *refine), datasets=("acl4",)))
     for t in TUNES:
         scheme = ("keys, fine-tuned" + (" (all int8)" if t.all_int8 else "")
                   + (", hermite" if t.interpolation == "hermite" else ""))
