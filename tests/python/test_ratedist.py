@@ -87,3 +87,8 @@ def test_a_tiny_run_reports_every_row_beside_acl(tiny_run):
     md = (tmp / "out" / "rate_distortion.md").read_text()
     assert "## Targets" in md and "ACL" in md and "ft-k4-b128-refined-max4" in md
     assert (tmp / "out" / "rate_distortion.png").stat().st_size > 10000
+
+
+def test_the_frontier_keeps_only_points_nothing_cheaper_beats():
+    pts = [(10, 1.0), (5, 2.0), (12, 1.5), (20, 0.5), (7, 2.5)]
+    assert ratedist_report.frontier(pts) == [(5, 2.0), (10, 1.0), (20, 0.5)]

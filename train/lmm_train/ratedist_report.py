@@ -75,37 +75,51 @@ def entropy_lines(rows: list) -> list:
     return lines
 
 
+def frontier(points: list) -> list:
+    """The lower envelope of (bytes, error) points: each point that no point with fewer bytes beats."""
+    out = []
+    for b, e in sorted(points):
+        if not out or e < out[-1][1]:
+            out.append((b, e))
+    return out
+
+
 def figure(rows: list, out_png: Path) -> None:
     from .plots import _plt
     plt = _plt()
     sets = list(ratedist.DATASETS)
-    fig, axes = plt.subplots(len(sets), 3, figsize=(15, 5 * len(sets)), squeeze=False)
+    fig, axes = plt.subplots(len(sets), 3, figsize=(15, 4.6 * len(sets) + 1.5), squeeze=False)
     schemes = sorted({r["scheme"] for r in rows})
-    colours = plt.get_cmap("tab10")
+    colours = plt.get_cmap("tab20")
     for i, d in enumerate(sets):
         for j, (label, key) in enumerate(ERRORS):
             ax = axes[i][j]
+            mine = [r for r in rows if r["dataset"] == d]
             for k, s in enumerate(schemes):
-                pts = sorted((r["pose_bytes_per_frame"], r[key]) for r in rows if r["dataset"] == d and
-                             r["scheme"] == s)
+                pts = [(r["pose_bytes_per_frame"], r[key]) for r in mine if r["scheme"] == s]
                 if pts:
-                    ax.plot(*zip(*pts), marker="o", ms=4, color=colours(k % 10), label=s)
+                    ax.scatter(*zip(*pts), s=18, color=colours(k % 20), label=s, zorder=2)
+            best = frontier([(r["pose_bytes_per_frame"], r[key]) for r in mine])
+            ax.plot(*zip(*best), color="tab:red", lw=2, label="lmm: the best of every scheme", zorder=3)
             if d == "acl4":
                 ax.plot([a[1] for a in ratedist.ACL], [a[2 + j] for a in ratedist.ACL], marker="s", ms=5, color="k",
-                        ls="--", label="ACL (7 precisions)")
-            for b, mean, mx in ratedist.TARGETS:
-                bound = mean if j == 0 else (mx if j == 2 else None)
-                if bound is not None:
-                    ax.fill_between([0, b], 0, bound, color="tab:green", alpha=0.08)
+                        ls="--", label="ACL (7 precisions)", zorder=3)
+                for b, mean, mx in ratedist.TARGETS:
+                    bound = mean if j == 0 else (mx if j == 2 else None)
+                    if bound is not None:
+                        ax.fill_between([1, b], 0, bound, color="tab:green", alpha=0.1)
             ax.set_xscale("log")
             ax.set_yscale("log")
+            ax.set_xlim(left=min(r["pose_bytes_per_frame"] for r in mine) * 0.8)
             ax.set_xlabel("pose bytes per frame (latents + amortised decompressor)")
             ax.set_ylabel(f"{label} joint position error (cm)")
             ax.set_title(f"{ratedist.DATASETS[d]}: {label}", fontsize=9)
             ax.grid(alpha=0.3, which="both")
-    axes[0][0].legend(fontsize=7)
-    fig.suptitle("Rate-distortion: lmm's latent storage schemes against ACL (green: the targets)", fontsize=11)
-    fig.tight_layout()
+    handles, labels = axes[0][0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=4, fontsize=7)
+    fig.suptitle("Rate-distortion: lmm's latent storage schemes against ACL (green: the targets on ACL's takes)",
+                 fontsize=11)
+    fig.tight_layout(rect=(0, 0.1, 1, 0.97))
     fig.savefig(out_png, dpi=100)
     plt.close(fig)
 
