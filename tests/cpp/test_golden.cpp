@@ -19,9 +19,7 @@ TEST(Golden, RuntimeReproducesPyTorchOnEveryPath) {
   ASSERT_FALSE(in.empty());
   for (KernelPath path : available_kernel_paths()) {
     SCOPED_TRACE(kernel_path_name(path));
-    LoadOptions o;
-    o.kernel_path = path;
-    auto m = Model::load_file(base + ".lmm", o);
+    auto m = test::load_on_path(base + ".lmm", path);
     ASSERT_TRUE(m.ok()) << m.status().message();
     const std::size_t xs = m->feature_size(), zs = m->latent_size(), ys = m->pose_size();
     ASSERT_EQ(ystd.size(), ys);
@@ -100,9 +98,7 @@ TEST(Golden, KeyedLatentsAreTheTrainersBitForBit) {
     const std::vector<float> fix = test::read_floats(base + ".fix.f32");
     for (KernelPath path : available_kernel_paths()) {
       SCOPED_TRACE(kernel_path_name(path));
-      LoadOptions o;
-      o.kernel_path = path;
-      auto m = Model::load_file(base + ".lmm", o);
+      auto m = test::load_on_path(base + ".lmm", path);
       ASSERT_TRUE(m.ok()) << m.status().message();
       const LatentKeysInfo& k = m->database().z_keys;
       ASSERT_TRUE(k.present);

@@ -133,6 +133,13 @@ inline Result<Model> load_spec(const tools::ModelSpec& spec, LoadOptions options
   return Model::load_memory(Span<const std::uint8_t>(bytes.data(), bytes.size()), options, "test.lmm");
 }
 
+// A model file loaded for one kernel path.
+inline Result<Model> load_on_path(const std::string& path, KernelPath kernel_path) {
+  LoadOptions o;
+  o.kernel_path = kernel_path;
+  return Model::load_file(path, o);
+}
+
 inline Result<Model> load_bytes(const std::vector<std::uint8_t>& bytes, LoadOptions options = {}) {
   return Model::load_memory(Span<const std::uint8_t>(bytes.data(), bytes.size()), options, "test.lmm");
 }

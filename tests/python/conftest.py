@@ -9,6 +9,13 @@ REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO / "train"))
 
 
+def walk4(max_frames: int):
+    """A tiny database: the first max_frames frames of LaFAN1's walk4_subject1 at its own rate."""
+    from lmm_train import data, database, skeleton
+    return database.build([str(data.data_dir() / "lafan1/walk4_subject1.bvh")], skeleton.SkeletonConfig(),
+                          target_fps=None, max_frames=max_frames, log=lambda m: None)
+
+
 def lmm_bin() -> str:
     path = os.environ.get("LMM_BIN", str(REPO / "build" / "tools" / "lmm"))
     if not Path(path).exists():

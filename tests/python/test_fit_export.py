@@ -6,7 +6,9 @@ import sys
 import numpy as np
 import pytest
 
-from lmm_train import data, database, evaluate, fit, layouts, lmmfile, skeleton
+from conftest import walk4
+
+from lmm_train import evaluate, fit, layouts, lmmfile
 
 TINY = dict(latent=8, compressor_hidden=[32, 32], decompressor_hidden=[48], batch=16, log_every=10,
             checkpoint_every=1000)
@@ -14,8 +16,7 @@ TINY = dict(latent=8, compressor_hidden=[32, 32], decompressor_hidden=[48], batc
 
 @pytest.fixture(scope="module")
 def db(tmp_path_factory):
-    return database.build([str(data.data_dir() / "lafan1/walk4_subject1.bvh")], skeleton.SkeletonConfig(),
-                          target_fps=None, max_frames=400, log=lambda m: None)
+    return walk4(400)
 
 
 def test_tiny_fit_lowers_the_loss(db, tmp_path):

@@ -8,7 +8,9 @@ import sys
 import numpy as np
 import pytest
 
-from lmm_train import data, database, fit, keys, lmmfile, skeleton, testmodel
+from conftest import walk4
+
+from lmm_train import fit, keys, lmmfile, testmodel
 
 CLIPS = [("a", 0, 23), ("b", 23, 24), ("c", 24, 61)]
 
@@ -144,8 +146,7 @@ TINY = dict(latent=8, compressor_hidden=[32, 32], decompressor_hidden=[48], batc
 @pytest.fixture(scope="module")
 def tiny(tmp_path_factory):
     out = tmp_path_factory.mktemp("keys")
-    db = database.build([str(data.data_dir() / "lafan1/walk4_subject1.bvh")], skeleton.SkeletonConfig(),
-                        target_fps=None, max_frames=400, log=lambda m: None)
+    db = walk4(400)
     db.save(out / "db.npz")
     t = fit.Trainer(db, fit.FitConfig(iterations=150, **TINY), out / "fit", log=lambda m: None)
     t.run()
@@ -273,8 +274,7 @@ def test_the_trainers_bit_limit_is_the_loaders():
 
 def test_export_compresses_another_database_than_the_fits(tiny, tmp_path, run_lmm):
     from lmm_train.cli import main
-    other = database.build([str(data.data_dir() / "lafan1/walk4_subject1.bvh")], skeleton.SkeletonConfig(),
-                           target_fps=None, max_frames=150, log=lambda m: None)
+    other = walk4(150)
     other.save(tmp_path / "other.npz")
     assert main(["export", str(tmp_path / "other.npz"), str(tiny / "fit"), "--out", str(tmp_path), "--compact"]) == 0
     m = lmmfile.read(tmp_path / "model.lmm")

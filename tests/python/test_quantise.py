@@ -5,6 +5,8 @@ import json
 import numpy as np
 import pytest
 
+from conftest import walk4
+
 from lmm_train import arith, evaluate, lmmfile, quantise, testmodel
 
 
@@ -89,10 +91,9 @@ def test_float_first_layer_and_bias_correction(tmp_path, run_lmm):
 
 @pytest.mark.parametrize("all_int8", [False, True])
 def test_qat_finetune_and_int8_export(tmp_path, run_lmm, all_int8):
-    from lmm_train import data, database, fit, skeleton
+    from lmm_train import fit
     from lmm_train.cli import main
-    db = database.build([str(data.data_dir() / "lafan1/walk4_subject1.bvh")], skeleton.SkeletonConfig(),
-                        target_fps=None, max_frames=300, log=lambda m: None)
+    db = walk4(300)
     db.save(tmp_path / "db.npz")
     cfg = fit.FitConfig(iterations=60, latent=8, compressor_hidden=[32], decompressor_hidden=[48], batch=16,
                         log_every=10, checkpoint_every=1000)

@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from conftest import REPO, lmm_bin
-from lmm_train import data, database, fit, ratedist, ratedist_report, skeleton
+from conftest import REPO, lmm_bin, walk4
+from lmm_train import fit, ratedist, ratedist_report
 from lmm_train.errors import UserError
 
 KEYS = ("scheme", "pose_bytes_per_frame", "x_bytes_per_frame", "mean_joint_error_cm", "p99_joint_error_cm",
@@ -45,8 +45,7 @@ def test_targets_pick_a_row_that_meets_them_or_the_closest_miss():
 @pytest.fixture(scope="module")
 def tiny_run(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("rd")
-    db = database.build([str(data.data_dir() / "lafan1/walk4_subject1.bvh")], skeleton.SkeletonConfig(),
-                        target_fps=None, max_frames=300, log=lambda m: None)
+    db = walk4(300)
     db.save(tmp / "db.npz")
     t = fit.Trainer(db, fit.FitConfig(iterations=60, latent=16, compressor_hidden=[32], decompressor_hidden=[32],
                                       batch=16, log_every=10, checkpoint_every=1000), tmp / "fit", log=lambda m: None)

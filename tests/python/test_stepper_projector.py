@@ -7,7 +7,9 @@ import sys
 import numpy as np
 import pytest
 
-from lmm_train import (arith, data, database, evaluate_full, fit, lmmfile, projector, quantise, skeleton,
+from conftest import walk4
+
+from lmm_train import (arith, evaluate_full, fit, lmmfile, projector, quantise,
                        stepper)
 from lmm_train.cli import main
 
@@ -21,8 +23,7 @@ def quiet(_msg):
 
 
 def build_db(frames):
-    return database.build([str(data.data_dir() / "lafan1/walk4_subject1.bvh")], skeleton.SkeletonConfig(),
-                          target_fps=None, max_frames=frames, log=quiet)
+    return walk4(frames)
 
 
 @pytest.fixture(scope="module")

@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from conftest import REPO, lmm_bin
-from lmm_train import data, database, skeleton, study, study_report
+from conftest import REPO, lmm_bin, walk4
+from lmm_train import study, study_report
 from lmm_train.errors import UserError
 
 ITERATIONS, WIDTH = 6, 8
@@ -55,8 +55,7 @@ def _study(db_path, work, out, *extra):
 @pytest.fixture(scope="module")
 def tiny_study(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("study")
-    db = database.build([str(data.data_dir() / "lafan1/walk4_subject1.bvh")], skeleton.SkeletonConfig(),
-                        target_fps=None, max_frames=300, log=lambda m: None)
+    db = walk4(300)
     db.save(tmp / "db.npz")
     r, timed = _study(tmp / "db.npz", tmp / "work", tmp / "out")
     return tmp, r, timed
