@@ -286,13 +286,8 @@ def cmd_export(args) -> int:
         return 0
     if args.fit is None:
         raise UserError("export: give the fit folder (or --raw-only for raw.lmm alone)")
-    keyed = bool(args.key_stride or args.adaptive_keys) or bool(
-        fit.load_checkpoint(fit.checkpoint_path(args.fit)).get("keys"))
-    if keyed:  # the compressor's latents of this database (it may be another than the fit's)
-        ck = fit.load_checkpoint(fit.checkpoint_path(args.fit))
-        z = fit.checkpoint_latents(db, ck)
-    else:
-        ck, z = fit.fit_latents(db, args.fit, log=_log, any_database=True)
+    ck, z = fit.fit_latents(db, args.fit, log=_log, any_database=True)
+    keyed = bool(args.key_stride or args.adaptive_keys or ck.get("keys"))
     nets = export.networks_from_checkpoint(ck, z.shape[1])
     extra = _extra_networks(args, db, z)
     networks = [nets["decompressor"]] + ([nets["compressor"]] if args.with_compressor else [])

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .errors import UserError
+from .study import _verb
 
 # ACL 2.1.99 (variable bit rate, qvvf error metric, shell distance 3 cm, root excluded) on the four
 # takes, measured on this machine kind on 2026-12-14 with our error metric (../shared/ANCHORS.md):
@@ -136,11 +137,6 @@ def find(name: str) -> Variant:
 
 
 # -- the steps --------------------------------------------------------------------------------
-
-def _verb(argv: list) -> None:
-    from .study import _verb as verb
-    verb(argv)
-
 
 def fit_folder(work: Path, fit: str, base: Path) -> Path:
     return base if fit == "base" else work / "tunes" / fit
