@@ -96,7 +96,7 @@ Status decompress_batch(const Model& model, std::size_t rows, Span<const float> 
       [&](std::size_t first, std::size_t n, const float* result) {
         detail::write_outputs(**net, result, ws.width(), n, 0, ys, y.data() + first * ys);
       });
-  return Status::success();
+  return detail::check_result(Span<const float>(y.data(), y.size()), ys, "y");
 }
 
 Status decompress_frame(const Model& model, std::uint32_t frame, Workspace& ws, Span<float> y) {
@@ -127,7 +127,7 @@ Status decompress_frames(const Model& model, Span<const std::uint32_t> frames, W
         for (std::size_t r = first; r < first + n; ++r)
           detail::correct_pose(m.db_corrections, frames[r], y.data() + r * ys);
       });
-  return Status::success();
+  return detail::check_result(Span<const float>(y.data(), y.size()), ys, "y");
 }
 
 Status evaluate_network(const Model& model, NetworkRole role, Span<const float> input, Workspace& workspace,
@@ -146,7 +146,7 @@ Status evaluate_network(const Model& model, NetworkRole role, Span<const float> 
       [&](std::size_t, std::size_t, const float* result) {
         detail::write_outputs(**net, result, ws.width(), 1, 0, (*net)->outputs, output.data());
       });
-  return Status::success();
+  return detail::check_result(Span<const float>(output.data(), output.size()), output.size(), "output");
 }
 
 Status database_features(const Model& model, std::uint32_t frame, Span<float> x) {

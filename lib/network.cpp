@@ -51,11 +51,21 @@ Workspace::Workspace(const Model& model, std::size_t max_batch) noexcept {
 namespace detail {
 
 Status check_finite(Span<const float> v, const char* what) {
+  if (all_finite(v.data(), v.size())) return Status::success();
   for (std::size_t i = 0; i < v.size(); ++i)
     if (!std::isfinite(v[i]))
       return Status(ErrorCode::InvalidArgument,
                     std::string(what) + "[" + std::to_string(i) + "] is not a finite number");
   return Status::success();
+}
+
+Status check_result(Span<const float> v, std::size_t row_size, const char* what) {
+  if (all_finite(v.data(), v.size())) return Status::success();
+  std::size_t i = 0;
+  while (i < v.size() && std::isfinite(v[i])) ++i;
+  return Status(ErrorCode::NonFinite, std::string(what) + " row " + std::to_string(i / row_size) + " value " +
+                                          std::to_string(i % row_size) + " is " + std::to_string(v[i]) +
+                                          ": the input is far outside what the model was trained on");
 }
 
 Status check_size(Span<const float> v, std::size_t expected, const char* what) {

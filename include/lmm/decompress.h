@@ -1,6 +1,8 @@
 // Rebuilding pose vectors y from features x and latents z with the model's Decompressor, and
 // the raw baseline lookup. No call allocates; each checks its spans and reports misuse as a
-// Status (nothing is written to `y` on error).
+// Status (nothing is written to `y` on such an error). Finite inputs far outside the data the
+// model was trained on can overflow float32: a result with a NaN or infinite value is returned
+// as NonFinite (naming the row and value), never as ok; `y` then holds it and is not to be used.
 #pragma once
 
 #include <cstddef>

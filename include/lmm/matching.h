@@ -2,7 +2,8 @@
 // features x and latent z by one frame, and the Projector, which finds the (x, z) a query of
 // features x^ is nearest to. They run on the same kernels and workspace as the decompressor. No
 // call allocates; each checks its spans and reports misuse as a Status (nothing is written to
-// the outputs on error).
+// the outputs on such an error). A result that overflowed float32 (finite inputs far outside the
+// training data) is NonFinite, as in decompress.h; the outputs then hold it.
 #pragma once
 
 #include <cstddef>

@@ -36,7 +36,8 @@ struct Pose {
 };
 
 // Decodes y (pose_size values laid out as the model's y layout says) into `pose`: local
-// transforms, then global ones by forward kinematics.
+// transforms, then global ones by forward kinematics. A y with a NaN or infinite value is
+// refused with InvalidArgument and `pose` is left as it was.
 Status decode_pose(const Model& model, Span<const float> y, Pose& pose);
 // Only the local transforms and velocities (what an animation system blends); the global
 // fields of `pose` are left as they were.

@@ -22,6 +22,8 @@ enum class ErrorCode : int {
   OutOfRange,          // a frame index past the database
   WorkspaceTooSmall,   // the workspace was built for another model or a smaller batch
   Unsupported,         // a kernel path this build or this CPU does not have
+  NonFinite,           // a finite input gave a result that is not (it overflowed float32): the
+                       // input is far outside what the model was trained on
 };
 
 const char* error_code_name(ErrorCode code) noexcept;

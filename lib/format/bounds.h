@@ -25,6 +25,15 @@ constexpr float kMaxLatentMagnitude = 1e6f;
 // A pose correction's scales (per frame, per value): their product times 127 stays far inside
 // float32 (pose values are metres, rotation-matrix entries and velocities).
 constexpr float kMaxCorrectionScale = 1e4f;
+// Scales and standard deviations (database columns, int8 weight rows and activations, network
+// inputs and outputs), and the magnitude of the means and offsets that go with them. Within these
+// an int8 layer's sum (below 2^31) times a weight scale times an activation scale stays below 1e33,
+// a stored value (offset + scale * 127) below 2e14 and its normalised (value - mean) / std below
+// 1e27: finite in float32 (up to 3.4e38), where one by one "positive and finite" (1e38, 1e-45)
+// gave NaN. Trained models are far inside (scales near 1e-4 to 1; the trainer floors them at
+// kMinScale, train/lmm_train/arith.py MIN_SCALE).
+constexpr float kMinScale = 1e-12f, kMaxScale = 1e12f;
+constexpr float kMaxOffset = 1e12f;
 // Frame rates: a frame time must be printable in a BVH and a plausible capture rate.
 constexpr float kMinFps = 1.0f, kMaxFps = 10000.0f;
 

@@ -195,6 +195,7 @@ const char* error_code_name(ErrorCode code) noexcept {
     case ErrorCode::OutOfRange: return "out_of_range";
     case ErrorCode::WorkspaceTooSmall: return "workspace_too_small";
     case ErrorCode::Unsupported: return "unsupported";
+    case ErrorCode::NonFinite: return "non_finite";
   }
   return "unknown";
 }

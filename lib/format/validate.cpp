@@ -38,17 +38,26 @@ Status check_finite_vector(const flatbuffers::Vector<float>* v, const std::strin
   return Status::success();
 }
 
+// Means and offsets: finite and within kMaxOffset.
+Status check_bounded_vector(const flatbuffers::Vector<float>* v, const std::string& what) {
+  if (!v) return Status::success();
+  const std::int64_t bad = first_out_of_bounds(v->data(), v->size());
+  if (bad >= 0)
+    return invalid(what, ": value ", bad, " is ", v->Get(static_cast<flatbuffers::uoffset_t>(bad)),
+                   ", expected a finite number within +-", kMaxOffset);
+  return Status::success();
+}
+
 Status check_scales(const fb::Tensor* t, std::uint64_t expected, const std::string& what) {
   if (length(t->scales()) != expected)
     return invalid(what, ": has ", length(t->scales()), " scales, expected ", expected);
   for (std::uint64_t i = 0; i < expected; ++i) {
     const float s = t->scales()->Get(static_cast<flatbuffers::uoffset_t>(i));
-    if (!(std::isfinite(s) && s > 0.0f))
-      return invalid(what, ": scale ", i, " is ", s, ", expected a positive finite number");
+    if (!scale_in_bounds(s)) return invalid(what, ": scale ", i, " is ", s, ", expected ", ScaleRange{});
   }
   if (t->offsets() && length(t->offsets()) != expected)
     return invalid(what, ": has ", length(t->offsets()), " offsets, expected ", expected);
-  return check_finite_vector(t->offsets(), what + " offsets");
+  return check_bounded_vector(t->offsets(), what + " offsets");
 }
 
 std::uint64_t stored_values(const fb::Tensor* t) noexcept {
@@ -194,13 +203,12 @@ Status check_normalisation(const flatbuffers::Vector<float>* mean, const flatbuf
                            std::uint64_t n, const std::string& what, bool zero_allowed) {
   if (length(mean) != n) return invalid(what, " mean has ", length(mean), " values, expected ", n);
   if (length(stdev) != n) return invalid(what, " std has ", length(stdev), " values, expected ", n);
-  Status st = check_finite_vector(mean, what + " mean");
+  Status st = check_bounded_vector(mean, what + " mean");
   if (!st) return st;
   for (flatbuffers::uoffset_t i = 0; i < n; ++i) {
     const float s = stdev->Get(i);
-    if (!(std::isfinite(s) && (s > 0.0f || (zero_allowed && s == 0.0f))))
-      return invalid(what, " std ", i, " is ", s,
-                     zero_allowed ? ", expected a finite number >= 0" : ", expected a positive finite number");
+    if (!(scale_in_bounds(s) || (zero_allowed && s == 0.0f)))
+      return invalid(what, " std ", i, " is ", s, ", expected ", zero_allowed ? "0 or " : "", ScaleRange{});
   }
   return Status::success();
 }
@@ -239,8 +247,8 @@ Status check_network(const fb::Network* net, NetworkInfo* info) {
     layer.dtype = to_dtype(d->weight()->dtype());
     layer.parameter_bytes = tensor_bytes(d->weight()) + length(d->bias()) * 4;
     if (const fb::ActivationQuant* q = d->input_quant()) {
-      if (!(std::isfinite(q->scale()) && q->scale() > 0.0f))
-        return invalid(what, ": input activation scale is ", q->scale(), ", expected a positive finite number");
+      if (!scale_in_bounds(q->scale()))
+        return invalid(what, ": input activation scale is ", q->scale(), ", expected ", ScaleRange{});
       // Every kernel path takes |q| <= kInt8Max (the maddubs paths multiply |q| by sign-adjusted
       // weights, which must not overflow a signed byte).
       if (q->qmin() < -kInt8Max || q->qmax() > kInt8Max || q->qmin() >= q->qmax())

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "format/model_access.h"
+#include "network.h"
 
 namespace lmm {
 
@@ -138,6 +139,7 @@ Status decode_local_pose(const Model& model, Span<const float> y, Pose& pose) {
   if (pose.joint_count() != joints)
     return Status(ErrorCode::InvalidArgument, "the pose has " + std::to_string(pose.joint_count()) +
                                                   " joints, the skeleton " + std::to_string(joints));
+  if (Status st = detail::check_finite(y, "y"); !st) return st;
   const float* v = y.data();
   pose.local_rotations[0] = Quat{};
   pose.local_positions[0] = Vec3{};

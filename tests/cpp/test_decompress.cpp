@@ -2,6 +2,7 @@
 // model shared by several threads gives the same results as one thread.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <cstdlib>
@@ -108,6 +109,25 @@ TEST(Decompress, BadCalls) {
   z[1] = std::numeric_limits<float>::infinity();
   EXPECT_EQ(decompress(*m, x, z, ws, y).code(), ErrorCode::InvalidArgument);
   z[1] = 0.0f;
+  // Finite, but far outside any training data: the result overflows, and is an error, not a pose.
+  std::fill(x.begin(), x.end(), std::numeric_limits<float>::max());
+  s = decompress(*m, x, z, ws, y);
+  EXPECT_EQ(s.code(), ErrorCode::NonFinite) << s.message();
+  EXPECT_NE(s.message().find("y row 0 value "), std::string::npos) << s.message();
+  std::vector<float> rows_x(3 * x.size(), 0.0f), rows_z(3 * z.size(), 0.0f), rows_y(3 * y.size());
+  std::fill(rows_x.begin() + 2 * x.size(), rows_x.end(), -std::numeric_limits<float>::max());
+  s = decompress_batch(*m, 3, rows_x, rows_z, ws, rows_y);
+  EXPECT_EQ(s.code(), ErrorCode::NonFinite) << s.message();
+  EXPECT_NE(s.message().find("y row 2 value "), std::string::npos) << s.message();
+  std::fill(x.begin(), x.end(), 0.0f);
+  ASSERT_TRUE(decompress(*m, x, z, ws, y).ok());
+  // decode_pose takes no NaN either (a pose vector from elsewhere).
+  std::vector<float> nan_y = y;
+  nan_y[1] = std::numeric_limits<float>::quiet_NaN();
+  Pose pose(m->skeleton());
+  s = decode_pose(*m, nan_y, pose);
+  EXPECT_EQ(s.code(), ErrorCode::InvalidArgument) << s.message();
+  EXPECT_NE(s.message().find("y[1] is not a finite number"), std::string::npos) << s.message();
 
   // A workspace built for a smaller model, and an empty one.
   auto small = test::load_spec(test::small_spec(4, 3, 2, {4}, 2));

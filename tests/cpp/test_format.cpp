@@ -220,12 +220,54 @@ TEST(Format, ScalesMustBePositiveAndFinite) {
   ASSERT_TRUE(load_spec(s).ok()) << load_spec(s).status().message();
   l.weight.scales[4] = -1.0f;
   expect_error(load_spec(s), ErrorCode::InvalidModel, "decompressor layer 1: weights: scale 4 is -1");
+  // Finite one by one, but their products overflow (1e38) or their quotients do (1e-45).
+  for (float bad : {1e38f, 1e-45f, 2e12f, 5e-13f}) {
+    l.weight.scales[4] = bad;
+    expect_error(load_spec(s), ErrorCode::InvalidModel, "decompressor layer 1: weights: scale 4 is");
+    l.weight.scales[4] = 0.01f;
+    l.input_scale = bad;
+    expect_error(load_spec(s), ErrorCode::InvalidModel, "input activation scale is");
+    l.input_scale = 0.05f;
+  }
+  l.weight.scales[4] = 1e12f;  // the bounds themselves are in
+  l.input_scale = 1e-12f;
+  ASSERT_TRUE(load_spec(s).ok()) << load_spec(s).status().message();
   l.weight.scales[4] = 0.01f;
   l.input_scale = 0.0f;
   expect_error(load_spec(s), ErrorCode::InvalidModel, "input activation scale is 0");
   l.input_scale = 0.05f;
   l.quantised_input = false;
   expect_error(load_spec(s), ErrorCode::InvalidModel, "int8 weights need an input activation scale");
+}
+
+TEST(Format, ScalesStdsAndMeansStayWhereTheirProductsAreFinite) {
+  for (float bad : {1e38f, 1e-45f}) {
+    tools::ModelSpec s = small_spec();
+    s.networks[0].input_std[3] = bad;
+    expect_error(load_spec(s), ErrorCode::InvalidModel, "decompressor input std 3 is");
+    s = small_spec();
+    s.networks[0].output_std[2] = bad;
+    expect_error(load_spec(s), ErrorCode::InvalidModel,
+                 "decompressor output std 2 is " + std::string(bad > 1 ? "1e+38" : "1.4013e-45") +
+                     ", expected 0 or a number in [1e-12, 1e+12]");
+  }
+  tools::ModelSpec s = small_spec();
+  s.networks[0].output_std[2] = 0.0f;  // "always the mean"
+  ASSERT_TRUE(load_spec(s).ok()) << load_spec(s).status().message();
+  s.networks[0].input_mean[1] = -3e12f;
+  expect_error(load_spec(s), ErrorCode::InvalidModel, "decompressor input mean: value 1 is -3e+12");
+
+  s = small_spec();
+  tools::TensorSpec& x = *s.db_x;
+  x.dtype = tools::SpecDType::I8;
+  x.i8.assign(x.f32.size(), 3);
+  x.f32.clear();
+  x.scales_per_row = false;
+  x.scales.assign(x.cols, 0.1f);
+  x.offsets.assign(x.cols, 0.0f);
+  ASSERT_TRUE(load_spec(s).ok()) << load_spec(s).status().message();
+  x.offsets[4] = 1e38f;
+  expect_error(load_spec(s), ErrorCode::InvalidModel, "database x offsets: value 4 is 1e+38");
 }
 
 TEST(Format, SkeletonMustBeATree) {

@@ -1,6 +1,8 @@
 """Quantisation: weights, activations, database storage, QAT, and the emulation's agreement
 with the C++ runtime."""
 import json
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -20,6 +22,19 @@ def test_weight_quantisation_scale_choice_and_zero_channels():
     assert s[2] == 1.0 and np.all(q[2] == 0)
     err = np.abs(q * s[:, None] - w)
     assert np.all(err <= s[:, None] / 2 + 1e-7)
+
+
+def test_scales_are_floored_at_the_runtimes_bound():
+    text = (Path(__file__).resolve().parents[2] / "lib/format/bounds.h").read_text()
+    m = re.search(r"kMinScale = ([\d.e+-]+)f, kMaxScale = ([\d.e+-]+)f", text)
+    assert m and float(m.group(1)) == arith.MIN_SCALE
+    w = np.array([[1e-20, -1e-21], [1.0, 0.5]], np.float32)  # a row of tiny weights: its scale floored
+    q, s = arith.quantise_weights(w)
+    assert s[0] == np.float32(arith.MIN_SCALE) and s[1] == np.float32(1 / 127) and np.all(q[0] == 0)
+    v = np.array([[0.0, 1.0], [1e-30, 2.0]], np.float32)  # a column spanning 1e-30
+    _, cs, _ = arith.quantise_columns(v, 127)
+    assert cs[0] == np.float32(arith.MIN_SCALE)
+    assert arith.MIN_SCALE <= quantise.calibrate_scale(np.zeros(10, np.float32), 100, signed=True)
 
 
 def test_activation_calibration_and_clipping():

@@ -21,6 +21,9 @@ import numpy as np
 INT8_MAX = 127                      # every runtime path takes |q| <= 127 (symmetric: -127 .. 127)
 INT4_MIN, INT4_MAX = -8, 7          # a packed nibble's range
 STORAGE_LEVELS = {"i8": INT8_MAX, "i4": INT4_MAX}   # database columns: q in [-levels, levels]
+# The smallest scale the runtime takes (lib/format/bounds.h kMinScale; test_format holds the two
+# equal): every scale this module makes is floored at it.
+MIN_SCALE = 1e-12
 MODES = ("float64", "float32", "int8")
 
 f32 = np.float32
@@ -33,7 +36,7 @@ def quantise_weights(w: np.ndarray) -> tuple:
     all-zero row gets scale 1."""
     w = np.asarray(w, f32)
     amax = np.abs(w).max(axis=1)
-    scales = np.where(amax > 0, amax / INT8_MAX, 1.0).astype(f32)
+    scales = np.where(amax > 0, np.maximum(amax / INT8_MAX, MIN_SCALE), 1.0).astype(f32)
     q = np.clip(np.rint(w / scales[:, None]), -INT8_MAX, INT8_MAX).astype(np.int8)
     return q, scales
 
@@ -52,7 +55,7 @@ def quantise_columns(v: np.ndarray, levels: int) -> tuple:
     v = np.asarray(v, f32)
     lo, hi = v.min(axis=0), v.max(axis=0)
     offset = ((lo + hi) / 2).astype(f32)
-    scale = np.where(hi > lo, (hi - lo) / (2 * levels), 1.0).astype(f32)
+    scale = np.where(hi > lo, np.maximum((hi - lo) / (2 * levels), MIN_SCALE), 1.0).astype(f32)
     q = np.clip(np.rint((v - offset) / scale), -levels, levels).astype(np.int8)
     return q, scale, offset
 
