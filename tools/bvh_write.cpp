@@ -21,8 +21,12 @@ void euler_zyx(const Quat& q, double* a, double* b, double* c) {
   *c = std::atan2(m21, m22) * kDegreesPerRadian;
 }
 
+// Indentation stops deepening here: a chain of thousands of joints would otherwise make the
+// header grow with the square of the joint count (readers ignore the whitespace).
+constexpr int kMaxIndent = 16;
+
 void write_joint(std::FILE* f, const Skeleton& s, std::size_t j, int depth) {
-  const std::string ind(static_cast<std::size_t>(depth), '\t');
+  const std::string ind(static_cast<std::size_t>(std::min(depth, kMaxIndent)), '\t');
   std::fprintf(f, "%s%s %s\n%s{\n", ind.c_str(), depth == 0 ? "ROOT" : "JOINT", s.names[j].c_str(), ind.c_str());
   std::fprintf(f, "%s\tOFFSET %.6f %.6f %.6f\n", ind.c_str(), s.offsets[3 * j] * kCentimetres,
                s.offsets[3 * j + 1] * kCentimetres, s.offsets[3 * j + 2] * kCentimetres);

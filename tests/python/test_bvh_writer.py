@@ -70,3 +70,16 @@ def test_an_unwritable_output_leaves_nothing(model, tmp_path, run_lmm):
     r = run_lmm("decompress", path, "--clip", "0", "--out", tmp_path / "missing" / "x.bvh", check=False)
     assert r.returncode == 1 and "cannot write" in r.stderr
     assert not (tmp_path / "missing").exists()
+
+
+def test_a_deep_chain_writes_a_header_of_its_own_size(tmp_path, run_lmm):
+    # One chain of the runtime's most joints: the header's indentation once grew with the square
+    # of the depth (515 MB for 32,000 joints); capped, the BVH stays of the order of the model.
+    m = testmodel.random_model(joints=4096, z_size=4, hidden=(8,), frames=2, seed=1, with_y=True)
+    m.skeleton.parents = np.arange(-1, 4095).astype(m.skeleton.parents.dtype)
+    path, out = tmp_path / "chain.lmm", tmp_path / "chain.bvh"
+    lmmfile.write(path, m)
+    run_lmm("decompress", path, "--clip", "0", "--raw", path, "--out", out)
+    assert out.stat().st_size < path.stat().st_size
+    b = bvh.load(out)
+    assert b.names == list(m.skeleton.names) and list(b.parents) == list(m.skeleton.parents)
