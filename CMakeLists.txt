@@ -17,6 +17,7 @@ option(LMM_WERROR "Treat compiler warnings as errors" ON)
 set(LMM_SIMD "AUTO" CACHE STRING "SIMD kernels to compile: AUTO (every instruction set of the target) or NONE (scalar only)")
 set_property(CACHE LMM_SIMD PROPERTY STRINGS AUTO NONE)
 set(LMM_SANITIZE "" CACHE STRING "Sanitizers to build with, e.g. address,undefined")
+option(LMM_FUZZ "Build the libFuzzer harness (clang; ./run fuzz)" OFF)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(LmmDependencies)
@@ -25,6 +26,10 @@ include(LmmLayouts)
 if(LMM_SANITIZE)
   add_compile_options(-fsanitize=${LMM_SANITIZE} -fno-omit-frame-pointer -fno-sanitize-recover=all)
   add_link_options(-fsanitize=${LMM_SANITIZE})
+endif()
+if(LMM_FUZZ)
+  # Coverage for libFuzzer in everything the harness links; its main comes with the harness only.
+  add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
 
 function(lmm_warnings target)

@@ -49,6 +49,8 @@ gtest_discover_tests(lmm_tests
   DISCOVERY_MODE PRE_TEST
   PROPERTIES FIXTURES_REQUIRED golden ENVIRONMENT "LMM_GOLDEN_DIR=${LMM_GOLDEN_DIR}")
 
+add_subdirectory(fuzz)
+
 # The installed package works from another project (native builds only).
 if(NOT CMAKE_CROSSCOMPILING)
   set(LMM_CONSUMER_DIR ${CMAKE_BINARY_DIR}/consumer)

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <random>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "lmm/lmm.h"
@@ -256,6 +257,45 @@ TEST(Character, BadUse) {
   EXPECT_EQ(tick_characters(both, Span<const PadInput>(pads.data(), 1), kDt, two).code(), ErrorCode::InvalidArgument)
       << "one pad for two";
   EXPECT_EQ(tick_characters(both, pads, kDt, mine).code(), ErrorCode::InvalidArgument) << "scratch for one";
+}
+
+// An engine ticks its characters on worker threads: one model and one search index shared, a
+// character and a scratch per thread. Every thread's poses equal one thread's, bit for bit (run
+// under ./run test --sanitize=thread, which also checks that nothing shared is written).
+TEST(Character, ThreadsSharingOneModelAndIndexAgreeWithOneThread) {
+  auto learned = test::load_spec(learned_spec(41));
+  ASSERT_TRUE(learned.ok()) << learned.status().message();
+  Basic basic = basic_model(42);
+  constexpr int kThreads = 4, kTicks = 40;
+  auto play = [&](int who, std::vector<Vec3>* out) {
+    const bool is_learned = who % 2 == 0;
+    const Model& model = is_learned ? *learned : basic.model;
+    CharacterSettings s;
+    s.mode = is_learned ? CharacterMode::Learned : CharacterMode::Basic;
+    auto c = Character::create(model, is_learned ? nullptr : &basic.index, s);
+    TickScratch scratch(model, 1);
+    if (!c) return false;
+    for (int f = 0; f < kTicks; ++f)
+      if (!c->tick(pad_for(f, who), kDt, scratch)) return false;
+    out->assign(c->pose().global_positions.begin(), c->pose().global_positions.end());
+    return true;
+  };
+  std::vector<std::vector<Vec3>> alone(kThreads), together(kThreads);
+  for (int t = 0; t < kThreads; ++t) ASSERT_TRUE(play(t, &alone[std::size_t(t)]));
+  std::vector<char> ok(kThreads, 0);
+  std::vector<std::thread> threads;
+  threads.reserve(kThreads);
+  for (int t = 0; t < kThreads; ++t)
+    threads.emplace_back([&, t] { ok[std::size_t(t)] = play(t, &together[std::size_t(t)]); });
+  for (std::thread& th : threads) th.join();
+  for (int t = 0; t < kThreads; ++t) {
+    ASSERT_TRUE(ok[std::size_t(t)]) << "thread " << t;
+    ASSERT_EQ(alone[std::size_t(t)].size(), together[std::size_t(t)].size());
+    for (std::size_t j = 0; j < alone[std::size_t(t)].size(); ++j) {
+      const Vec3 &a = alone[std::size_t(t)][j], &b = together[std::size_t(t)][j];
+      EXPECT_TRUE(a.x == b.x && a.y == b.y && a.z == b.z) << "thread " << t << " joint " << j;
+    }
+  }
 }
 
 }  // namespace
