@@ -45,7 +45,9 @@ MIN_FPS, MAX_FPS = 1.0, 10000.0
 
 
 def _tokens(text: str):
-    for lineno, line in enumerate(text.splitlines(), start=1):
+    # Lines end at "\n" alone (the file is read with universal newlines), as _sections and the
+    # line numbers of the MOTION section count them.
+    for lineno, line in enumerate(text.split("\n"), start=1):
         for tok in line.split():
             yield lineno, tok
 
@@ -70,6 +72,7 @@ class _HierarchyParser:
         self.stack = []       # joint indices of open braces; an End Site block is -2 - its owner
         self.pending = None   # ("joint", name) or ("end", None) waiting for its "{"
         self.with_channels = set()  # joints whose CHANNELS line was read
+        self.with_offset = set()    # stack entries (joints, End Sites) whose OFFSET was read
 
     def error(self, lineno, msg: str) -> BVHError:
         return BVHError(f"{self.path}: line {lineno}: {msg}")
@@ -82,10 +85,16 @@ class _HierarchyParser:
     def parse(self) -> _Hierarchy:
         handlers = {"HIERARCHY": lambda i, n: 1, "ROOT": self.joint, "JOINT": self.joint, "End": self.end_site,
                     "{": self.open, "}": self.close, "OFFSET": self.offset, "CHANNELS": self.channels}
-        i = 0
+        if not self.toks or self.toks[0][1] != "HIERARCHY":
+            lineno, tok = self.toks[0] if self.toks else (1, "")
+            raise self.error(lineno, f"expected 'HIERARCHY' first, found '{tok}'")
+        i = 1
         while i < len(self.toks):
             lineno, tok = self.toks[i]
-            if tok not in handlers:
+            if self.pending is not None and tok != "{":
+                what = f"joint '{self.pending[1]}'" if self.pending[0] == "joint" else "End Site"
+                raise self.error(lineno, f"expected '{{' after {what}, found '{tok}'")
+            if tok not in handlers or tok == "HIERARCHY":
                 raise self.error(lineno, f"unexpected '{tok}' in HIERARCHY")
             i += handlers[tok](i, lineno)
         self.check()
@@ -100,7 +109,10 @@ class _HierarchyParser:
             raise self.error(lineno, "JOINT outside of any joint's braces")
         if self.stack and self.stack[-1] < 0:
             raise self.error(lineno, f"{tok} inside an End Site (an End Site has no children)")
-        self.pending = ("joint", self.toks[i + 1][1])
+        name = self.toks[i + 1][1]
+        if name in ("{", "}"):
+            raise self.error(lineno, f"{tok} without a name")
+        self.pending = ("joint", name)
         return 2
 
     def end_site(self, i, lineno) -> int:
@@ -123,6 +135,9 @@ class _HierarchyParser:
         else:
             if not stack or stack[-1] < 0:
                 raise self.error(lineno, "End Site outside of a joint")
+            if stack[-1] in h.end_sites:
+                raise self.error(lineno, f"joint '{h.names[stack[-1]]}' has a second End Site")
+            h.end_sites[stack[-1]] = None  # its OFFSET comes next
             stack.append(-2 - stack[-1])  # encodes the owner joint
         self.pending = None
         return 1
@@ -130,6 +145,9 @@ class _HierarchyParser:
     def close(self, i, lineno) -> int:
         if not self.stack:
             raise self.error(lineno, "unbalanced '}'")
+        if self.stack[-1] not in self.with_offset:
+            what = "End Site" if self.stack[-1] < 0 else f"joint '{self.h.names[self.stack[-1]]}'"
+            raise self.error(lineno, f"{what} has no OFFSET")
         self.stack.pop()
         return 1
 
@@ -143,6 +161,9 @@ class _HierarchyParser:
             raise self.error(lineno, "OFFSET is not finite")
         if not self.stack:
             raise self.error(lineno, "OFFSET outside of a joint")
+        if self.stack[-1] in self.with_offset:
+            raise self.error(lineno, "a second OFFSET in one block")
+        self.with_offset.add(self.stack[-1])
         if self.stack[-1] <= -2:
             self.h.end_sites[-2 - self.stack[-1]] = np.array(v)
         else:
@@ -157,6 +178,8 @@ class _HierarchyParser:
             n = int(self.toks[i + 1][1])
         except ValueError:
             raise self.error(lineno, "CHANNELS needs a count") from None
+        if not 0 <= n <= 6:
+            raise self.error(lineno, f"CHANNELS {n}: expected 0 to 6 channels")
         self.need(i, 1 + n)
         joint = self.stack[-1]
         if joint in self.with_channels:
@@ -167,8 +190,8 @@ class _HierarchyParser:
         if twice:
             raise self.error(lineno, f"joint '{self.h.names[joint]}' lists channel {twice[0]} twice")
         bad = [c for c in chans if c not in _CHANNELS]
-        if bad or n not in (0, 3, 6) and not (0 < n <= 6):
-            raise self.error(lineno, f"CHANNELS {n}: unknown channel '{bad[0] if bad else n}'")
+        if bad:
+            raise self.error(lineno, f"CHANNELS {n}: unknown channel '{bad[0]}'")
         if sum(c.endswith("rotation") for c in chans) not in (0, 3):
             raise self.error(lineno, f"joint '{self.h.names[self.stack[-1]]}' needs 0 or 3 rotation channels")
         self.h.channels[self.stack[-1]] = chans
@@ -176,6 +199,9 @@ class _HierarchyParser:
 
     def check(self) -> None:
         h, path = self.h, self.path
+        if self.pending is not None:
+            what = f"joint '{self.pending[1]}'" if self.pending[0] == "joint" else "End Site"
+            raise BVHError(f"{path}: line {self.toks[-1][0]}: {what} has no '{{'")
         if self.stack:
             open_joint = h.names[self.stack[-1]] if self.stack[-1] >= 0 else '?'
             raise BVHError(f"{path}: missing '}}': joint '{open_joint}' is never closed")
@@ -189,7 +215,7 @@ class _HierarchyParser:
 def _sections(path: str) -> tuple:
     """(HIERARCHY text, MOTION text) of a BVH file."""
     try:
-        text = Path(path).read_text(errors="replace")
+        text = Path(path).read_text(encoding="utf-8", errors="replace")
     except OSError as e:
         raise BVHError(f"{path}: cannot read: {e.strerror}") from None
     text = text.removeprefix("\ufeff")  # a UTF-8 byte-order mark
@@ -203,17 +229,34 @@ def _sections(path: str) -> tuple:
     return head, motion
 
 
-def _motion_header(path: str, motion: str) -> tuple:
-    """(frame count, frame time) of the MOTION section."""
-    frames_m = re.search(r"Frames:\s*(\S+)", motion)
-    time_m = re.search(r"Frame Time:\s*(\S+)", motion)
-    if not frames_m or not time_m:
-        raise BVHError(f"{path}: MOTION needs 'Frames:' and 'Frame Time:' lines")
+def _motion_lines(head: str, motion: str) -> list:
+    """(line number, text) of the MOTION section's lines that are not blank."""
+    first = head.count("\n") + 1  # the MOTION line's number; `motion` starts at its end
+    return [(first + k, line) for k, line in enumerate(motion.split("\n")) if line.strip()]
+
+
+def _motion_header(path: str, lines: list) -> tuple:
+    """(frame count, frame time) of the MOTION section: its first two lines, 'Frames: N' and
+    'Frame Time: T'."""
+    expected = (("Frames:", r"Frames:[ \t]*(\S+)"), ("Frame Time:", r"Frame[ \t]+Time:[ \t]*(\S+)"))
+    found = []
+    for k, (label, pattern) in enumerate(expected):
+        if len(lines) <= k:
+            raise BVHError(f"{path}: MOTION needs 'Frames:' and 'Frame Time:' lines")
+        lineno, line = lines[k]
+        m = re.fullmatch(pattern, line.strip())
+        if not m:
+            raise BVHError(f"{path}: line {lineno}: expected '{label} ...' (MOTION starts with 'Frames: N', then "
+                           f"'Frame Time: T'), found '{line.strip()[:40]}'")
+        found.append((lineno, m.group(1)))
     try:
-        nframes = int(frames_m.group(1))
-        frame_time = float(time_m.group(1))
+        nframes = int(found[0][1])
     except ValueError:
-        raise BVHError(f"{path}: bad 'Frames:' or 'Frame Time:' value") from None
+        raise BVHError(f"{path}: line {found[0][0]}: bad 'Frames:' value '{found[0][1]}'") from None
+    try:
+        frame_time = float(found[1][1])
+    except ValueError:
+        raise BVHError(f"{path}: line {found[1][0]}: bad 'Frame Time:' value '{found[1][1]}'") from None
     if nframes <= 0:
         raise BVHError(f"{path}: Frames: {nframes}, expected at least 1")
     if not (math.isfinite(frame_time) and 1.0 / MAX_FPS <= frame_time <= 1.0 / MIN_FPS):
@@ -224,34 +267,35 @@ def _motion_header(path: str, motion: str) -> tuple:
 
 def _motion_values(path: str, head: str, motion: str, nchan: int, max_frames: int | None) -> tuple:
     """([frames, nchan] channel values, frame time), every value checked to be a finite number."""
-    nframes, frame_time = _motion_header(path, motion)
-    header_lines = head.count("\n") + 1
-    lines = motion.splitlines()
-    start = next(k for k, l in enumerate(lines) if "Frame Time:" in l) + 1
-    data_lines = [l for l in lines[start:] if l.strip()]
+    lines = _motion_lines(head, motion)
+    nframes, frame_time = _motion_header(path, lines)
+    data = lines[2:]
+    if nchan == 0:
+        raise BVHError(f"{path}: the HIERARCHY declares no channels")
+    if len(data) != nframes:  # fewer: a truncated file; more: a wrong count, or lines past the motion
+        raise BVHError(f"{path}: 'Frames: {nframes}' but {'only ' if len(data) < nframes else ''}{len(data)} "
+                       "motion lines")
     if max_frames is not None:
         nframes = min(nframes, max_frames)
-    if len(data_lines) < nframes:
-        raise BVHError(f"{path}: 'Frames: {nframes}' but only {len(data_lines)} motion lines")
-    data_lines = data_lines[:nframes]
-    try:
-        values = np.array(" ".join(data_lines).split(), dtype=np.float64)
-    except ValueError:
-        for k, l in enumerate(data_lines):
-            try:
-                [float(v) for v in l.split()]
-            except ValueError:
-                raise BVHError(f"{path}: line {header_lines + start + k}: motion values are not numbers") from None
-        raise
+    data = data[:nframes]
     # Line by line: a short line and a long one can add up to the right total.
-    for k, l in enumerate(data_lines):
-        if len(l.split()) != nchan:
-            raise BVHError(f"{path}: line {header_lines + start + k}: {len(l.split())} values, "
-                           f"the HIERARCHY declares {nchan} channels")
+    for lineno, line in data:
+        if len(line.split()) != nchan:
+            raise BVHError(f"{path}: line {lineno}: {len(line.split())} values, the HIERARCHY declares {nchan} "
+                           "channels")
+    try:
+        values = np.array(" ".join(line for _, line in data).split(), dtype=np.float64)
+    except ValueError:
+        for lineno, line in data:
+            try:
+                [float(v) for v in line.split()]
+            except ValueError:
+                raise BVHError(f"{path}: line {lineno}: motion values are not numbers") from None
+        values = np.array([float(v) for _, line in data for v in line.split()])  # numpy parses as float() does
     values = values.reshape(nframes, nchan)
     if not np.all(np.isfinite(values)):
         f, c = np.argwhere(~np.isfinite(values))[0]
-        raise BVHError(f"{path}: line {header_lines + start + f}: value {c + 1} is {values[f, c]}")
+        raise BVHError(f"{path}: line {data[f][0]}: value {c + 1} is {values[f, c]}")
     return values, frame_time
 
 

@@ -11,6 +11,8 @@ from .errors import UserError
 
 def _cmd_random_model(args) -> int:
     from . import lmmfile, testmodel
+    from .commands import out_file
+    out_file(args.out)
     hidden = tuple(int(h) for h in args.hidden.split(",")) if args.hidden else ()
     m = testmodel.random_model(joints=args.joints, z_size=args.z, hidden=hidden, frames=args.frames,
                                seed=args.seed, with_y=args.with_y)

@@ -21,6 +21,32 @@ def _log(msg: str) -> None:
     print(msg, file=sys.stderr, flush=True)
 
 
+def out_file(path, option: str = "") -> None:
+    """A file to write (OPTION's, or a positional argument's): refused when it is a folder, which would
+    fail at the end or write another file beside it."""
+    if path is not None and Path(path).is_dir():
+        raise UserError(f"{option + ' ' if option else ''}{path} is a folder: give the file to write")
+
+
+def _out_folder(path) -> Path:
+    """--out of a verb that writes a folder: refused when it is a file."""
+    if Path(path).exists() and not Path(path).is_dir():
+        raise UserError(f"--out {path} is a file: give the folder to write into")
+    return Path(path)
+
+
+def _resume(trainer, path, verb: str) -> None:
+    """--resume: the checkpoint's networks and state, trained on up to --iterations in all."""
+    trainer.resume(Path(path))
+    total = trainer.cfg.iterations
+    if trainer.iteration >= total:
+        raise UserError(f"--resume {path}: the checkpoint is at iteration {trainer.iteration} already; --iterations "
+                        f"counts them too (give more than {trainer.iteration})")
+    # loss.csv gets a row however few iterations are left (the plot needs one).
+    trainer.cfg.log_every = min(trainer.cfg.log_every, total - trainer.iteration)
+    _log(f"{verb}: resumed at iteration {trainer.iteration}")
+
+
 def _widths(text: str) -> list:
     try:
         return [int(v) for v in text.split(",") if v.strip()]
@@ -55,6 +81,7 @@ def cmd_database(args) -> int:
 def cmd_fit(args) -> int:
     from . import fit
     from .database import Database
+    _out_folder(args.out)
     db = Database.load(args.database)
     cfg = fit.FitConfig(iterations=args.iterations, batch=args.batch, lr=args.lr, weight_decay=args.weight_decay,
                         lr_decay=args.lr_decay, decay_every=args.decay_every, latent=args.latent,
@@ -67,8 +94,7 @@ def cmd_fit(args) -> int:
                         log_every=min(fit.FitConfig.log_every, max(args.iterations, 1)))  # a short run logs too
     trainer = fit.Trainer(db, cfg, Path(args.out), log=_log)
     if args.resume:
-        trainer.resume(Path(args.resume))
-        _log(f"fit: resumed at iteration {trainer.iteration}")
+        _resume(trainer, args.resume, "fit")
     result = trainer.run()
     z = trainer.encode_all()
     np.save(Path(args.out) / "latent.npy", z)
@@ -86,6 +112,7 @@ def cmd_fit(args) -> int:
 def cmd_finetune(args) -> int:
     from . import fit, quantise
     from .database import Database
+    _out_folder(args.out)
     db = Database.load(args.database)
     src = Path(args.fit)
     ck_path = src / "checkpoint.pt" if src.is_dir() else src
@@ -112,6 +139,7 @@ def cmd_finetune_keys(args) -> int:
     bits allocated by importance, interpolated as the runtime does."""
     from . import fit, keytrain, quantise
     from .database import Database
+    _out_folder(args.out)
     db = Database.load(args.database)
     ck_path = fit.checkpoint_path(args.fit)
     ck = fit.load_checkpoint(ck_path)
@@ -217,6 +245,8 @@ def cmd_fit_extra(args) -> int:
     """fit-stepper and fit-projector: the latents of a decompressor fit, then the network's own loop."""
     from . import fit, projector, stepper
     from .database import Database
+    if args.out:
+        _out_folder(args.out)
     db = Database.load(args.database)
     if args.verb == "fit-projector" and args.time_search:
         r = projector.time_search(db, batch=args.batch, batches=args.time_search)
@@ -240,8 +270,7 @@ def cmd_fit_extra(args) -> int:
     else:
         trainer = projector.ProjectorTrainer(db, z, projector.ProjectorConfig(**common), Path(args.out), log=_log)
     if args.resume:
-        trainer.resume(Path(args.resume))
-        _log(f"{args.verb}: resumed at iteration {trainer.iteration}")
+        _resume(trainer, args.resume, args.verb)
     result = trainer.run()
     rate = result["iterations"] / max(result["seconds"], 1e-9)
     fit.write_summary(args.out, {**result, "config": trainer.cfg.__dict__, "database": str(args.database),
@@ -278,8 +307,8 @@ def _extra_networks(args, db, z) -> list:
 def cmd_export(args) -> int:
     from . import export, fit, lmmfile
     from .database import Database
+    out = _out_folder(args.out)
     db = Database.load(args.database)
-    out = Path(args.out)
     if args.raw_only:
         n = lmmfile.write(out / "raw.lmm", export.raw_file(db, {"database": Path(args.database).name, "fps": db.fps}))
         _log(f"export: {out / 'raw.lmm'} ({n} bytes, {db.frames} frames)")
@@ -332,6 +361,7 @@ def cmd_export(args) -> int:
 
 def cmd_quantise(args) -> int:
     from . import lmmfile, quantise
+    out_file(args.out)
     m = lmmfile.read(args.model)
     net = m.network("decompressor")
     if net is None or any(l.weight.dtype != "f32" for l in net.layers):
@@ -378,6 +408,8 @@ def _print_summary(s: dict, worst: int) -> None:
 
 def cmd_evaluate(args) -> int:
     from . import evaluate, lmmfile
+    out_file(args.figure, "--figure")
+    out_file(args.joints_figure, "--joints-figure")
     model = lmmfile.read(args.model)
     raw = lmmfile.read(args.raw)
     if args.worst < 0:
@@ -441,6 +473,7 @@ def cmd_plot(args) -> int:
     csv_path = path / "loss.csv" if path.is_dir() else path
     if not csv_path.exists():
         raise UserError(f"{csv_path}: no loss log")
+    out_file(args.out, "--out")
     out = args.out or str(csv_path.with_suffix(".png"))
     try:
         with open(csv_path, encoding="utf-8") as f:
