@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "commands.h"
+#include "format/bounds.h"
 #include "files.h"
 #include "lmm/lmm.h"
 #include "model_writer.h"
@@ -121,13 +122,14 @@ std::string read_network(Reader& r, NetworkSpec* net) {
     net->layers.push_back(std::move(layer));
   }
   if (r.pos() != r.size()) return std::to_string(r.size() - r.pos()) + " unexpected bytes after the last layer";
-  // The reference stores std 0 for constant dimensions. An input of std 0 is constant, so any
-  // divisor gives the same (zero) normalised value: 1. An output of std 0 is always its mean,
-  // which the format says as it is (an output std of 0); 1 would emit the raw, untrained value.
+  // The reference stores std 0 (or a rounding error of it, 1.4e-15) for constant dimensions. An
+  // input that constant is its mean, so any divisor gives the same (zero) normalised value: 1. An
+  // output that constant is always its mean, which the format says as it is (an output std of 0);
+  // 1 would emit the raw, untrained value. Both below the loader's smallest scale.
   for (float& s : net->input_std)
-    if (!(s > 0.0f)) s = 1.0f;
+    if (!(s >= detail::kMinScale)) s = 1.0f;
   for (float& s : net->output_std)
-    if (!(s >= 0.0f)) s = 0.0f;
+    if (!(s >= detail::kMinScale)) s = 0.0f;
   return {};
 }
 

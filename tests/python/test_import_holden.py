@@ -78,7 +78,7 @@ def reference_evaluate(means, layers, x):
 def test_imported_network_evaluates_as_the_reference(tmp_path, run_lmm, name):
     """The runtime, run through `lmm eval` on the imported model, computes what the reference
     computes from its own file, on random rows and on rows near the input mean. Outputs of std 0
-    (the decompressor's 331, 333, 335) are exactly their mean: import-holden used to store std 1
+    (the decompressor's 331, 333, 335, and 100 more of std near 1e-15) are exactly their mean: import-holden used to store std 1
     there, which gave the untrained raw network output instead."""
     src = HOLDEN / f"{name}.bin"
     model = tmp_path / f"{name}.lmm"
@@ -102,9 +102,11 @@ def test_imported_network_evaluates_as_the_reference(tmp_path, run_lmm, name):
     # float32 runtime against float64: 1e-4 absolute, or relative where |value| > 1.
     err = np.abs(got - want) / np.maximum(1.0, np.abs(want))
     assert err.max() < 1e-4, f"worst {err.max():.3g} at {np.unravel_index(err.argmax(), err.shape)}"
-    zero = np.flatnonzero(out_std == 0)
     if name == "decompressor":
-        assert list(zero) == [331, 333, 335]
+        assert list(np.flatnonzero(out_std == 0)) == [331, 333, 335]
+    # 0, or a rounding error of it (the decompressor's bone offsets: 1.3e-15 and up), is below the
+    # loader's smallest scale (lib/format/bounds.h kMinScale): stored as 0, the output is its mean.
+    zero = np.flatnonzero(out_std < 1e-12)
     for c in zero:
         assert np.all(got[:, c] == out_mean[c]), f"output {c} (std 0) is not its mean {out_mean[c]}"
 
