@@ -47,7 +47,8 @@ if(TARGET Eigen3::Eigen)
     "${LMM_PEER_FLAGS};-Wno-shadow;-Wno-old-style-cast;-Wno-cast-align;${LMM_GCC_AVX512_QUIRK}")
 endif()
 # The build's flags, recorded in every result file.
-string(JOIN " " LMM_BENCH_LIB_FLAGS ${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_${CMAKE_BUILD_TYPE}})
+string(TOUPPER "${CMAKE_BUILD_TYPE}" LMM_BENCH_BUILD_TYPE)  # CMake's variable is CMAKE_CXX_FLAGS_RELEASE
+string(JOIN " " LMM_BENCH_LIB_FLAGS ${CMAKE_CXX_FLAGS} ${CMAKE_CXX_FLAGS_${LMM_BENCH_BUILD_TYPE}})
 string(JOIN " " LMM_BENCH_PEER_FLAGS ${LMM_PEER_FLAGS})
 configure_file(bench_config.h.in ${CMAKE_CURRENT_BINARY_DIR}/bench_config.h @ONLY)
 target_include_directories(lmm_bench PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
