@@ -112,4 +112,4 @@ def test_an_output_std_of_zero_is_the_mean_an_input_std_of_zero_is_refused(tmp_p
     bad = tmp_path / "zero_in.lmm"
     lmmfile.write(bad, m)
     r = run_lmm("verify", bad, check=False)
-    assert r.returncode == 1 and "decompressor input std 2 is 0, expected a positive finite number" in r.stderr
+    assert r.returncode == 1 and "decompressor input std 2 is 0, expected a number in [1e-12, 1e+12]" in r.stderr
