@@ -1,6 +1,7 @@
 """Bad command lines and bad input files give the trainer's one-line error, never a traceback:
 argparse's exit code 2 for a bad value, 1 for an input that is not what the verb needs."""
 import os
+import shutil
 import subprocess
 import sys
 
@@ -113,3 +114,12 @@ def test_a_bad_resume_is_one_line(fitted, capsys, resume, iterations, message):
     status, err = _fit(capsys, fitted, "--out", fitted / "r", "--iterations", iterations, "--resume", fitted / resume)
     lines = [ln for ln in err.splitlines() if ln.strip()]
     assert status == 1 and len(lines) == 1 and message in lines[0], err
+
+
+def test_resuming_a_finished_run_in_its_own_folder_trains_nothing(fitted, capsys):
+    # What the study does after a kill during export: the checkpoint is at --iterations already, and
+    # the folder has its loss log.
+    shutil.copytree(fitted / "fit", fitted / "again")
+    status, err = _fit(capsys, fitted, "--out", fitted / "again", "--iterations", "110", "--no-plot",
+                       "--resume", fitted / "again" / "checkpoint.pt")
+    assert status == 0 and "nothing left to train" in err, err

@@ -39,6 +39,11 @@ def _resume(trainer, path, verb: str) -> None:
     """--resume: the checkpoint's networks and state, trained on up to --iterations in all."""
     trainer.resume(Path(path))
     total = trainer.cfg.iterations
+    log = Path(trainer.out) / "loss.csv"
+    if trainer.iteration == total and log.exists() and log.read_text().count("\n") > 1:
+        # Its own finished run (a study resumed after a kill during export): nothing left to train.
+        _log(f"{verb}: resumed at iteration {trainer.iteration}, the last: nothing left to train")
+        return
     if trainer.iteration >= total:
         raise UserError(f"--resume {path}: the checkpoint is at iteration {trainer.iteration} already; --iterations "
                         f"counts them too (give more than {trainer.iteration})")
