@@ -9,6 +9,7 @@
 #include <cstring>
 
 #include "format/model_access.h"
+#include "kernels/int8_rules.h"
 #include "kernels/packed.h"
 #include "lmm/model.h"
 #include "lmm/span.h"
@@ -68,8 +69,7 @@ const float* run_network(const Model::Impl& m, const PackedNetwork& net, std::si
 // product and then a sum, as the format defines.
 inline float denormalised(const PackedNetwork& net, const float* src, std::uint32_t o) noexcept {
   if (net.output_mean.empty()) return src[o];
-  const float scaled = src[o] * net.output_std[o];
-  return scaled + net.output_mean[o];
+  return denormalise(src[o], net.output_std[o], net.output_mean[o]);
 }
 
 // Outputs [first, first + count) of `rows` result rows (stride `stride`), denormalised, into

@@ -13,7 +13,8 @@ std::size_t PackedNetwork::bytes() const noexcept {
   std::size_t n = (output_mean.size() + output_std.size()) * sizeof(float);
   for (const PackedDense& l : layers) n += (l.weights.size() + l.bias.size()) * sizeof(float);
   for (const PackedDenseI8& l : layers_i8)
-    n += l.weights.size() + (l.scale.size() + l.bias.size() + l.weight_sums.size()) * 4;
+    n += l.weights.size() +
+         (l.scale.size() + l.bias.size() + l.weight_sums.size() + l.output_std.size() + l.output_mean.size()) * 4;
   n += (input_mean.size() + input_std.size()) * sizeof(float);
   return n;
 }
@@ -146,6 +147,19 @@ void pack_int8_network(const fb::Network* net, PackedNetwork* out, bool skip_zer
     }
     out->steps.push_back(step);
     out->max_width_padded = std::max({out->max_width_padded, pad_to_panel(d->outputs()), pad_to_panel(d->inputs())});
+  }
+  // The output de-normalisation in the last layer's epilogue, vectorised there, when that layer is
+  // int8 and its activation is not ELU (the epilogue takes ELU's exp scalar, after its store).
+  if (!out->steps.back().is_float && !out->output_std.empty()) {
+    PackedDenseI8& last = out->layers_i8[out->steps.back().index];
+    if (last.activation != Activation::ELU) {
+      last.output_std.assign(last.outputs_padded, 0.0f);
+      last.output_mean.assign(last.outputs_padded, 0.0f);
+      std::copy(out->output_std.begin(), out->output_std.end(), last.output_std.begin());
+      std::copy(out->output_mean.begin(), out->output_mean.end(), last.output_mean.begin());
+      out->output_std.clear();
+      out->output_mean.clear();
+    }
   }
 }
 

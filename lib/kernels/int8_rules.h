@@ -51,6 +51,13 @@ inline float dequantise(std::int32_t acc, float scale, float bias) noexcept {
   return scaled + bias;
 }
 
+// A network output in its own units: v * std + mean, a product and then a sum (the format's output
+// de-normalisation; the int8 kernels apply it in the last layer's epilogue).
+inline float denormalise(float v, float std, float mean) noexcept {
+  const float scaled = v * std;
+  return scaled + mean;
+}
+
 // Column c of a row of packed int4 values.
 inline int int4_at(const std::uint8_t* row, std::uint32_t c) noexcept {
   const int nibble = (c & 1) ? (row[c / 2] >> 4) : (row[c / 2] & 0xF);

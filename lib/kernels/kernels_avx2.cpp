@@ -15,6 +15,7 @@ struct FloatTuning<Avx2> : FloatTuningDefaults {
 };
 
 struct OpsAvx2 : OpsDefaults<Avx2> {
+  static constexpr int kBlockPanels = 1;  // a batch tile's columns, contiguous
   static V dot(V acc, V x, V w) noexcept {
     const V pairs = _mm256_maddubs_epi16(_mm256_sign_epi8(x, x), _mm256_sign_epi8(w, x));
     return _mm256_add_epi32(acc, _mm256_madd_epi16(pairs, _mm256_set1_epi16(1)));

@@ -18,6 +18,10 @@ struct FloatTuning<xsimd::avx512bw> : FloatTuningDefaults {
 };
 
 struct OpsAvx512Bw : OpsDefaults<xsimd::avx512bw> {
+  static constexpr int kBatchRows = 4;  // 16 accumulators, 4 weight registers, |x|, its signs, temporaries
+  static constexpr int kBatchRegs = 4;
+  static constexpr int kBlockPanels = 4;  // a batch tile's columns, contiguous
+  static constexpr int kAccumulators = 16;
   static V dot(V acc, V x, V w) noexcept {
     const __mmask64 negative = _mm512_movepi8_mask(x);
     const V signed_w = _mm512_mask_sub_epi8(w, negative, _mm512_setzero_si512(), w);

@@ -10,7 +10,20 @@ namespace lmm::detail {
 
 struct OpsAvx512Vnni : OpsDefaults<xsimd::avx512bw> {
   static constexpr bool kOffset = true;
-  static V dot(V acc, V x, V w) noexcept { return _mm512_dpbusd_epi32(acc, x, w); }
+  static constexpr int kBatchRows = 6;  // 24 accumulators, 4 weight registers and a broadcast of 32
+  static constexpr int kBatchRegs = 4;
+  static constexpr int kBlockPanels = 4;  // a batch tile's columns, contiguous
+  static constexpr int kAccumulators = 16;
+  // In place: GCC 12 copies the accumulator around the intrinsic (two register moves per dot
+  // product in the tiles); the instruction is the same.
+  static V dot(V acc, V x, V w) noexcept {
+#if defined(__GNUC__) && !defined(__clang__)
+    __asm__("vpdpbusd %2, %1, %0" : "+v"(acc) : "v"(x), "v"(w));
+    return acc;
+#else
+    return _mm512_dpbusd_epi32(acc, x, w);
+#endif
+  }
   static void store_q(V v, std::uint8_t* dst, bool offset) noexcept {
     __m128i bytes = _mm512_cvtepi32_epi8(v);
     if (offset) bytes = _mm_xor_si128(bytes, _mm_set1_epi8(static_cast<char>(0x80)));

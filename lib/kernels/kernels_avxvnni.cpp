@@ -11,7 +11,18 @@ using Avx2 = xsimd::fma3<xsimd::avx2>;
 
 struct OpsAvxVnni : OpsDefaults<Avx2> {
   static constexpr bool kOffset = true;
-  static V dot(V acc, V x, V w) noexcept { return _mm256_dpbusd_avx_epi32(acc, x, w); }
+  static constexpr int kBatchRows = 6;  // 12 accumulators, 2 weight registers and a broadcast of 16
+  static constexpr int kBatchRegs = 2;
+  static constexpr int kBlockPanels = 1;  // a batch tile's columns, contiguous
+  // In place, as on AVX-512 VNNI ({vex}: the AVX-VNNI encoding, not AVX512-VL's).
+  static V dot(V acc, V x, V w) noexcept {
+#if defined(__GNUC__) && !defined(__clang__)
+    __asm__("%{vex%} vpdpbusd %2, %1, %0" : "+x"(acc) : "x"(x), "x"(w));
+    return acc;
+#else
+    return _mm256_dpbusd_avx_epi32(acc, x, w);
+#endif
+  }
   static void store_q(V v, std::uint8_t* dst, bool offset) noexcept {
     const __m128i w16 = _mm_packs_epi32(_mm256_castsi256_si128(v), _mm256_extracti128_si256(v, 1));
     __m128i b8 = _mm_packs_epi16(w16, w16);

@@ -35,6 +35,9 @@ struct OpsDefaults {
   static constexpr int kAccumulators = 8;  // registers of accumulators in the matrix-vector kernel
   static constexpr int kBatchRows = 4;     // rows in the matrix-matrix register tile
   static constexpr int kBatchRegs = 2;     // registers of outputs in the matrix-matrix register tile
+  // Panels per packed block; 0: kAccumulators' worth. Blocks narrower than that are read
+  // kAccumulators' worth at a time by the matrix-vector kernel (several streams of weights).
+  static constexpr int kBlockPanels = 0;
 
   static V zero() noexcept { return xsimd::batch<std::int32_t, Arch>(0); }
   // One register of packed weights (aligned: the weights are 64-byte aligned, blocks whole registers).
@@ -89,6 +92,10 @@ inline void epilogue(const PackedDenseI8& layer, typename Ops::V acc, std::uint3
   f = f * BF::load_aligned(layer.scale.data() + o);
   f = f + BF::load_aligned(layer.bias.data() + o);
   if (layer.activation == Activation::ReLU) f = xsimd::max(f, BF(0.0f));
+  if (!layer.output_std.empty()) {  // the network's last layer (never an ELU one)
+    f = f * BF::load_aligned(layer.output_std.data() + o);
+    f = f + BF::load_aligned(layer.output_mean.data() + o);
+  }
   f.store_unaligned(out + o);
   if (layer.activation == Activation::ELU) {
     // exp must be libm's, bit for bit with the reference: scalar, and rare (compressors).
@@ -118,6 +125,42 @@ inline void single_block_i8(const PackedDenseI8& layer, std::uint32_t b, const s
   }
   const std::uint32_t first = b * layer.block_panels * kPanel;
   for (int k = 0; k < K; ++k) epilogue<Ops>(layer, acc[k], first + static_cast<std::uint32_t>(k) * Ops::L, out);
+}
+
+// NB consecutive whole blocks of K registers each at once: NB * K accumulators, NB streams of
+// weights (blocks narrower than the accumulators, so that the batch tiles read theirs whole).
+template <class Ops, int NB, int K>
+inline void single_blocks_i8(const PackedDenseI8& layer, std::uint32_t b, const std::uint8_t* q, float* out) noexcept {
+  constexpr std::size_t reg_bytes = std::size_t(Ops::L) * kInt8Group;
+  const std::size_t row = std::size_t(K) * reg_bytes;
+  const std::int8_t* blocks[NB];
+  for (int j = 0; j < NB; ++j) blocks[j] = layer.block(b + static_cast<std::uint32_t>(j));
+  typename Ops::V acc[NB][K];
+  for (int j = 0; j < NB; ++j)
+    for (int k = 0; k < K; ++k) acc[j][k] = Ops::zero();
+  const std::uint32_t groups = layer.groups();
+  for (std::uint32_t g = 0; g < groups; ++g) {
+    const typename Ops::V x = Ops::broadcast4(q + std::size_t{kInt8Group} * g);
+    for (int j = 0; j < NB; ++j)
+      for (int k = 0; k < K; ++k) acc[j][k] = Ops::dot(acc[j][k], x, Ops::load(blocks[j] + g * row + k * reg_bytes));
+  }
+  for (int j = 0; j < NB; ++j) {
+    const std::uint32_t first = (b + static_cast<std::uint32_t>(j)) * layer.block_panels * kPanel;
+    for (int k = 0; k < K; ++k) epilogue<Ops>(layer, acc[j][k], first + static_cast<std::uint32_t>(k) * Ops::L, out);
+  }
+}
+
+// single_blocks_i8 with NB = n (at most NB) chosen at run time.
+template <class Ops, int NB, int K>
+inline void single_blocks_i8_any(std::uint32_t n, const PackedDenseI8& layer, std::uint32_t b, const std::uint8_t* q,
+                                 float* out) noexcept {
+  if constexpr (NB > 0) {
+    if (n == NB) {
+      single_blocks_i8<Ops, NB, K>(layer, b, q, out);
+    } else {
+      single_blocks_i8_any<Ops, NB - 1, K>(n, layer, b, q, out);
+    }
+  }
 }
 
 template <class Ops, int K>
@@ -179,26 +222,47 @@ inline void batch_columns_i8(const PackedDenseI8& layer, std::uint32_t b, std::u
                                        out_stride);
 }
 
+// batch_columns_i8 with REGS = regs (a multiple of the panel's registers, at most K) chosen at run time.
+template <class Ops, int K>
+inline void batch_columns_i8_any(int regs, const PackedDenseI8& layer, std::uint32_t b, std::uint32_t column,
+                                 const std::uint8_t* q, std::size_t q_stride, float* out, std::size_t out_stride,
+                                 std::size_t rows) noexcept {
+  constexpr int PANEL_REGS = static_cast<int>(kPanel / Ops::L);
+  if constexpr (K >= PANEL_REGS) {
+    if (regs == K) {
+      batch_columns_i8<Ops, K>(layer, b, column, q, q_stride, out, out_stride, rows);
+    } else {
+      batch_columns_i8_any<Ops, K - PANEL_REGS>(regs, layer, b, column, q, q_stride, out, out_stride, rows);
+    }
+  }
+}
+
 }  // namespace
 
 template <class Ops>
-const std::uint32_t KernelsI8<Ops>::block_panels = Ops::kAccumulators / (kPanel / Ops::L) > 0
-                                                       ? Ops::kAccumulators / (kPanel / Ops::L)
-                                                       : 1;
+constexpr int block_panels_of() noexcept {
+  constexpr int accumulator_panels = Ops::kAccumulators / static_cast<int>(kPanel / Ops::L);
+  return Ops::kBlockPanels > 0 ? Ops::kBlockPanels : (accumulator_panels > 0 ? accumulator_panels : 1);
+}
+
+template <class Ops>
+const std::uint32_t KernelsI8<Ops>::block_panels = static_cast<std::uint32_t>(block_panels_of<Ops>());
 
 template <class Ops>
 void KernelsI8<Ops>::dense_single(const PackedDenseI8& layer, const float* in, float* out, std::uint8_t* q) {
   constexpr int PANEL_REGS = static_cast<int>(kPanel / Ops::L);
-  constexpr int K = Ops::kAccumulators / PANEL_REGS * PANEL_REGS;
+  constexpr int K = block_panels_of<Ops>() * PANEL_REGS;  // registers of a whole block
+  constexpr int NB = Ops::kAccumulators / K > 0 ? Ops::kAccumulators / K : 1;
   quantise_row<Ops>(layer, in, q);
-  for (std::uint32_t b = 0; b < layer.block_count(); ++b) {
-    const int regs = static_cast<int>(layer.block_width(b) / Ops::L);
-    if (regs == K) {
-      single_block_i8<Ops, K>(layer, b, q, out);
-    } else {
-      single_block_i8_any<Ops, K - 1>(regs, layer, b, q, out);
-    }
+  const std::uint32_t blocks = layer.block_count();
+  const std::uint32_t whole = layer.block_width(blocks - 1) == std::uint32_t(K) * Ops::L ? blocks : blocks - 1;
+  std::uint32_t b = 0;
+  for (; b + NB <= whole; b += NB) single_blocks_i8<Ops, NB, K>(layer, b, q, out);
+  if (b < whole) {
+    single_blocks_i8_any<Ops, NB - 1, K>(whole - b, layer, b, q, out);
+    b = whole;
   }
+  if (b < blocks) single_block_i8_any<Ops, K - 1>(static_cast<int>(layer.block_width(b) / Ops::L), layer, b, q, out);
 }
 
 template <class Ops>
@@ -214,7 +278,11 @@ void KernelsI8<Ops>::dense_batch(const PackedDenseI8& layer, const float* in, st
     const std::uint32_t width = layer.block_width(b);
     std::uint32_t c = 0;
     for (; c + TILE <= width; c += TILE) batch_columns_i8<Ops, REGS>(layer, b, c, q, q_stride, out, out_stride, rows);
-    for (; c < width; c += kPanel) batch_columns_i8<Ops, PANEL_REGS>(layer, b, c, q, q_stride, out, out_stride, rows);
+    // The block's last panels in one narrower tile (one panel at a time would broadcast each
+    // input for a single register of products).
+    if (c < width)
+      batch_columns_i8_any<Ops, REGS - PANEL_REGS>(static_cast<int>((width - c) / Ops::L), layer, b, c, q, q_stride,
+                                                   out, out_stride, rows);
   }
 }
 

@@ -84,6 +84,7 @@ void dense_i8_row(const PackedDenseI8& layer, const std::int8_t* q, float* out) 
       }
       const std::uint32_t o = first + k;
       out[o] = activate_scalar(dequantise(acc, layer.scale[o], layer.bias[o]), layer.activation);
+      if (!layer.output_std.empty()) out[o] = denormalise(out[o], layer.output_std[o], layer.output_mean[o]);
     }
   }
 }

@@ -65,6 +65,9 @@ struct PackedDenseI8 {
   AlignedVector<float> scale;               // [outputs_padded], 0 in the padding
   AlignedVector<float> bias;                // [outputs_padded]
   AlignedVector<std::int32_t> weight_sums;  // [outputs_padded]: sum_i w_oi, for inputs offset by 128
+  // The network's output de-normalisation, in the last layer's epilogue after its activation
+  // (denormalise: out * std + mean); empty in other layers. [outputs_padded], 0 in the padding.
+  AlignedVector<float> output_std, output_mean;
 
   std::uint32_t groups() const noexcept { return inputs_padded / kInt8Group; }
   std::uint32_t panel_count() const noexcept { return outputs_padded / kPanel; }
