@@ -114,17 +114,34 @@ inline void single_block_i8(const PackedDenseI8& layer, std::uint32_t b, const s
   constexpr std::size_t reg_bytes = std::size_t(Ops::L) * kInt8Group;
   const std::size_t row = std::size_t(K) * reg_bytes;
   const std::int8_t* block = layer.block(b);
-  typename Ops::V acc[K];
-  for (int k = 0; k < K; ++k) acc[k] = Ops::zero();
+  // A narrow block (a layer's last) would be one chain of dot products per register, waiting on
+  // each one's latency: S chains over alternate groups, summed at the end (integer sums: exact).
+  constexpr int S = Ops::kAccumulators / K >= 4 ? 4 : (Ops::kAccumulators / K >= 2 ? 2 : 1);
+  typename Ops::V acc[S][K];
+  for (int s = 0; s < S; ++s)
+    for (int k = 0; k < K; ++k) acc[s][k] = Ops::zero();
   // The rows are read in order: the hardware prefetchers keep up (software prefetch measured slower).
   const std::uint32_t groups = layer.groups();
-  for (std::uint32_t g = 0; g < groups; ++g) {
+  std::uint32_t g = 0;
+  for (; g + S <= groups; g += S) {
+    for (int s = 0; s < S; ++s) {
+      const typename Ops::V x = Ops::broadcast4(q + std::size_t{kInt8Group} * (g + s));
+      const std::int8_t* w = block + (g + s) * row;
+      for (int k = 0; k < K; ++k) acc[s][k] = Ops::dot(acc[s][k], x, Ops::load(w + k * reg_bytes));
+    }
+  }
+  for (; g < groups; ++g) {
     const typename Ops::V x = Ops::broadcast4(q + std::size_t{kInt8Group} * g);
     const std::int8_t* w = block + g * row;
-    for (int k = 0; k < K; ++k) acc[k] = Ops::dot(acc[k], x, Ops::load(w + k * reg_bytes));
+    for (int k = 0; k < K; ++k) acc[0][k] = Ops::dot(acc[0][k], x, Ops::load(w + k * reg_bytes));
   }
+  using BI = xsimd::batch<std::int32_t, typename Ops::Arch>;
   const std::uint32_t first = b * layer.block_panels * kPanel;
-  for (int k = 0; k < K; ++k) epilogue<Ops>(layer, acc[k], first + static_cast<std::uint32_t>(k) * Ops::L, out);
+  for (int k = 0; k < K; ++k) {
+    BI sum(acc[0][k]);
+    for (int s = 1; s < S; ++s) sum = sum + BI(acc[s][k]);
+    epilogue<Ops>(layer, static_cast<typename Ops::V>(sum), first + static_cast<std::uint32_t>(k) * Ops::L, out);
+  }
 }
 
 // NB consecutive whole blocks of K registers each at once: NB * K accumulators, NB streams of
