@@ -34,6 +34,16 @@ struct FloatTuning;
 
 namespace {
 
+// acc + x * w in one fused instruction. This xsimd's AVX-512 fma is a multiply and an add (two
+// instructions, and twice the latency), so AVX-512 calls the intrinsic itself.
+template <class B>
+inline B madd(const B& x, const B& w, const B& acc) noexcept {
+#if defined(__AVX512F__)
+  if constexpr (B::size == 16) return B(_mm512_fmadd_ps(x, w, acc));
+#endif
+  return xsimd::fma(x, w, acc);
+}
+
 template <class B>
 inline B activate(const B& v, Activation activation) noexcept {
   switch (activation) {
@@ -95,13 +105,13 @@ inline void single_block(const float* block, const float* bias, const float* in,
       }
       const B x(in[i]);
       const float* w = block + i * stride;
-      for (int k = 0; k < K; ++k) acc[k] = xsimd::fma(x, B::load_aligned(w + k * W), acc[k]);
+      for (int k = 0; k < K; ++k) acc[k] = madd(x, B::load_aligned(w + k * W), acc[k]);
     }
   } else {
     for (std::uint32_t i = 0; i < count; ++i) {
       const B x(in[i]);
       const float* w = block + i * stride;
-      for (int k = 0; k < K; ++k) acc[k] = xsimd::fma(x, B::load_aligned(w + k * W), acc[k]);
+      for (int k = 0; k < K; ++k) acc[k] = madd(x, B::load_aligned(w + k * W), acc[k]);
     }
   }
   for (int k = 0; k < K; ++k) activate(acc[k], activation).store_aligned(out + k * W);
@@ -138,7 +148,7 @@ inline void batch_tile(const float* block, std::size_t stride, const float* bias
     for (int c = 0; c < REGS; ++c) w[c] = B::load_aligned(row + c * W);
     for (int r = 0; r < ROWS; ++r) {
       const B x(in[r * in_stride + i]);
-      for (int c = 0; c < REGS; ++c) acc[r][c] = xsimd::fma(x, w[c], acc[r][c]);
+      for (int c = 0; c < REGS; ++c) acc[r][c] = madd(x, w[c], acc[r][c]);
     }
   }
   for (int r = 0; r < ROWS; ++r)
