@@ -42,6 +42,30 @@ void read_row(const detail::TensorView& t, std::uint32_t frame, float* dst) noex
   }
 }
 
+// Asks the cache for row `frame` of `t`: a batch's frames are random rows of a large database,
+// and fetched a few rows ahead their misses overlap instead of stalling one by one.
+void prefetch_row(const detail::TensorView& t, std::uint32_t frame) noexcept {
+#if defined(__GNUC__)
+  if (!t.present() || t.cols == 0) return;
+  std::size_t bytes = t.cols;
+  switch (t.dtype) {
+    case DType::F32: bytes = std::size_t(t.cols) * 4; break;
+    case DType::F16: bytes = std::size_t(t.cols) * 2; break;
+    case DType::I8: break;
+    case DType::I4: bytes = (t.cols + 1) / 2; break;
+  }
+  const char* row = static_cast<const char*>(t.data) + std::size_t(frame) * bytes;
+  for (std::size_t o = 0; o < bytes; o += 64) __builtin_prefetch(row + o);
+  __builtin_prefetch(row + bytes - 1);
+#else
+  (void)t;
+  (void)frame;
+#endif
+}
+
+// How many frames ahead decompress_frames fetches (about the misses a core keeps in flight).
+constexpr std::size_t kPrefetchFrames = 8;
+
 // The latent of database frame `frame`: from the keys, or its stored row.
 void read_latent(const Model::Impl& m, std::uint32_t frame, float* dst) noexcept {
   if (m.db_keys.present())
@@ -96,7 +120,7 @@ Status decompress_batch(const Model& model, std::size_t rows, Span<const float> 
       [&](std::size_t first, std::size_t n, const float* result) {
         detail::write_outputs(**net, result, ws.width(), n, 0, ys, y.data() + first * ys);
       });
-  return detail::check_result(Span<const float>(y.data(), y.size()), ys, "y");
+  return detail::check_result(m, Span<const float>(y.data(), y.size()), ys, "y");
 }
 
 Status decompress_frame(const Model& model, std::uint32_t frame, Workspace& ws, Span<float> y) {
@@ -119,6 +143,10 @@ Status decompress_frames(const Model& model, Span<const std::uint32_t> frames, W
   detail::run_rows(
       m, **net, frames.size(), ws,
       [&](std::size_t r, float* in) {
+        if (r + kPrefetchFrames < frames.size()) {
+          prefetch_row(m.db_x, frames[r + kPrefetchFrames]);
+          prefetch_row(m.db_z, frames[r + kPrefetchFrames]);
+        }
         read_row(m.db_x, frames[r], in);
         read_latent(m, frames[r], in + xs);
       },
@@ -127,7 +155,7 @@ Status decompress_frames(const Model& model, Span<const std::uint32_t> frames, W
         for (std::size_t r = first; r < first + n; ++r)
           detail::correct_pose(m.db_corrections, frames[r], y.data() + r * ys);
       });
-  return detail::check_result(Span<const float>(y.data(), y.size()), ys, "y");
+  return detail::check_result(m, Span<const float>(y.data(), y.size()), ys, "y");
 }
 
 Status evaluate_network(const Model& model, NetworkRole role, Span<const float> input, Workspace& workspace,
@@ -146,7 +174,7 @@ Status evaluate_network(const Model& model, NetworkRole role, Span<const float> 
       [&](std::size_t, std::size_t, const float* result) {
         detail::write_outputs(**net, result, ws.width(), 1, 0, (*net)->outputs, output.data());
       });
-  return detail::check_result(Span<const float>(output.data(), output.size()), output.size(), "output");
+  return detail::check_result(m, Span<const float>(output.data(), output.size()), output.size(), "output");
 }
 
 Status database_features(const Model& model, std::uint32_t frame, Span<float> x) {

@@ -47,8 +47,8 @@ Status step_batch(const Model& model, std::size_t rows, Span<const float> x, Spa
           for (std::uint32_t j = 0; j < zs; ++j) zn[j] = in[xs + j] + detail::denormalised(stepper, delta, xs + j);
         }
       });
-  if (!(st = detail::check_result(Span<const float>(x_next.data(), x_next.size()), xs, "x_next"))) return st;
-  return detail::check_result(Span<const float>(z_next.data(), z_next.size()), zs, "z_next");
+  if (!(st = detail::check_result(m, Span<const float>(x_next.data(), x_next.size()), xs, "x_next"))) return st;
+  return detail::check_result(m, Span<const float>(z_next.data(), z_next.size()), zs, "z_next");
 }
 
 Status project(const Model& model, Span<const float> query, Workspace& ws, Span<float> x_out, Span<float> z_out) {
@@ -76,8 +76,8 @@ Status project_batch(const Model& model, std::size_t rows, Span<const float> que
         detail::write_outputs(projector, result, ws.width(), n, 0, xs, x_out.data() + first * xs);
         detail::write_outputs(projector, result, ws.width(), n, xs, zs, z_out.data() + first * zs);
       });
-  if (!(st = detail::check_result(Span<const float>(x_out.data(), x_out.size()), xs, "x_out"))) return st;
-  return detail::check_result(Span<const float>(z_out.data(), z_out.size()), zs, "z_out");
+  if (!(st = detail::check_result(m, Span<const float>(x_out.data(), x_out.size()), xs, "x_out"))) return st;
+  return detail::check_result(m, Span<const float>(z_out.data(), z_out.size()), zs, "z_out");
 }
 
 }  // namespace lmm

@@ -51,7 +51,7 @@ Workspace::Workspace(const Model& model, std::size_t max_batch) noexcept {
 namespace detail {
 
 Status check_finite(Span<const float> v, const char* what) {
-  if (all_finite(v.data(), v.size())) return Status::success();
+  if (all_finite_portable(v.data(), v.size())) return Status::success();
   for (std::size_t i = 0; i < v.size(); ++i)
     if (!std::isfinite(v[i]))
       return Status(ErrorCode::InvalidArgument,
@@ -59,8 +59,8 @@ Status check_finite(Span<const float> v, const char* what) {
   return Status::success();
 }
 
-Status check_result(Span<const float> v, std::size_t row_size, const char* what) {
-  if (all_finite(v.data(), v.size())) return Status::success();
+Status check_result(const Model::Impl& m, Span<const float> v, std::size_t row_size, const char* what) {
+  if (m.kernels->all_finite(v.data(), v.size())) return Status::success();
   std::size_t i = 0;
   while (i < v.size() && std::isfinite(v[i])) ++i;
   return Status(ErrorCode::NonFinite, std::string(what) + " row " + std::to_string(i / row_size) + " value " +

@@ -32,23 +32,12 @@ struct WorkspaceAccess {
   Workspace& ws;
 };
 
-// Whether every value is finite: the exponent bits tested without a branch, so the loop
-// vectorises (it runs over every output of every call).
-inline bool all_finite(const float* v, std::size_t n) noexcept {
-  std::uint32_t bad = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    std::uint32_t bits;
-    std::memcpy(&bits, v + i, sizeof bits);
-    bad |= static_cast<std::uint32_t>((bits & 0x7f800000u) == 0x7f800000u);
-  }
-  return bad == 0;
-}
-
 // InvalidArgument naming `what` and the first value that is NaN or infinite.
 Status check_finite(Span<const float> v, const char* what);
 // A call's result `v` (rows of `row_size` values): NonFinite naming `what`, the row and the value
-// where one is NaN or infinite (finite inputs far outside the training data can overflow).
-Status check_result(Span<const float> v, std::size_t row_size, const char* what);
+// where one is NaN or infinite (finite inputs far outside the training data can overflow); checked
+// with the model's kernel path.
+Status check_result(const Model::Impl& m, Span<const float> v, std::size_t row_size, const char* what);
 // InvalidArgument unless `v` has `expected` values.
 Status check_size(Span<const float> v, std::size_t expected, const char* what);
 // `v` holds `rows` rows of `size` values: check_size against rows * size, an error where that

@@ -43,6 +43,12 @@ using BlockDistancesI8Fn = void (*)(const std::int8_t* block, std::uint32_t dims
 using BoxBoundsFn = void (*)(const float* box, std::uint32_t dims, const float* target, const float* weight,
                              float* out16);
 
+// Whether all n values are finite (every result of every call is checked: lib/network.h).
+using AllFiniteFn = bool (*)(const float* v, std::size_t n);
+// The same for any path: the exponent bits tested without a branch, so the loop vectorises
+// (the scalar path's all_finite, and the argument checks').
+bool all_finite_portable(const float* v, std::size_t n) noexcept;
+
 struct KernelSet {
   KernelPath path;
   std::uint32_t block_panels;  // the weight layout these kernels stream (kernels/packed.h)
@@ -55,6 +61,7 @@ struct KernelSet {
   BlockDistancesF16Fn block_distances_f16;
   BlockDistancesI8Fn block_distances_i8;
   BoxBoundsFn box_bounds;
+  AllFiniteFn all_finite;
 };
 
 // int8 kernels of one path; Ops is the instruction set's dot-product step (kernels_i8_impl.hpp).
@@ -84,6 +91,7 @@ struct Kernels {
   static void dense_single(const PackedDense& layer, const float* in, float* out, std::uint32_t* nonzero);
   static void dense_batch(const PackedDense& layer, const float* in, std::size_t in_stride, float* out,
                           std::size_t out_stride, std::size_t rows);
+  static bool all_finite(const float* v, std::size_t n);
 };
 
 namespace {
@@ -104,7 +112,8 @@ KernelSet make_set(KernelPath path) noexcept {
                    &S::block_distances_f32,
                    &S::block_distances_f16,
                    &S::block_distances_i8,
-                   &S::box_bounds};
+                   &S::box_bounds,
+                   &F::all_finite};
 }
 
 }  // namespace
@@ -129,4 +138,6 @@ void Kernels<ScalarArch>::dense_single(const PackedDense& layer, const float* in
 template <>
 void Kernels<ScalarArch>::dense_batch(const PackedDense& layer, const float* in, std::size_t in_stride, float* out,
                                       std::size_t out_stride, std::size_t rows);
+template <>
+bool Kernels<ScalarArch>::all_finite(const float* v, std::size_t n);
 }  // namespace lmm::detail

@@ -59,11 +59,6 @@ inline bool offset_inputs(const PackedDenseI8& layer) noexcept {
   return Ops::kOffset && layer.qmin < 0;
 }
 
-inline std::uint8_t encode(int q, bool offset) noexcept {
-  return static_cast<std::uint8_t>(offset ? q + kUnsignedOffset
-                                          : static_cast<std::uint8_t>(static_cast<std::int8_t>(q)));
-}
-
 // q_i = clamp(rint(v_i * (1 / s)), qmin, qmax), stored as the path's encoding; padding encodes 0.
 template <class Ops>
 inline void quantise_row(const PackedDenseI8& layer, const float* in, std::uint8_t* q) noexcept {
@@ -71,15 +66,22 @@ inline void quantise_row(const PackedDenseI8& layer, const float* in, std::uint8
   constexpr std::uint32_t L = Ops::L;
   const bool offset = offset_inputs<Ops>(layer);
   const BF inv(layer.inverse_input_scale), lo(static_cast<float>(layer.qmin)), hi(static_cast<float>(layer.qmax));
-  std::uint32_t i = 0;
-  for (; i + L <= layer.inputs; i += L) {
-    const BF t = BF::load_unaligned(in + i) * inv;
+  auto quantise_lanes = [&](const float* v, std::uint8_t* dst) {
+    const BF t = BF::load_unaligned(v) * inv;
     const BF r = xsimd::min(xsimd::max(xsimd::nearbyint(t), lo), hi);
-    Ops::store_q(static_cast<typename Ops::V>(xsimd::batch_cast<std::int32_t>(r)), q + i, offset);
+    Ops::store_q(static_cast<typename Ops::V>(xsimd::batch_cast<std::int32_t>(r)), dst, offset);
+  };
+  std::uint32_t i = 0;
+  for (; i + L <= layer.inputs; i += L) quantise_lanes(in + i, q + i);
+  if (i < layer.inputs_padded) {
+    // The tail and the padding in one register, the padding's lanes 0 (which quantises to 0): the
+    // same operations as the lanes before (a scalar tail called libm's fminf per value).
+    float tail[L] = {};
+    std::uint8_t bytes[L];
+    std::memcpy(tail, in + i, (layer.inputs - i) * sizeof(float));
+    quantise_lanes(tail, bytes);
+    std::memcpy(q + i, bytes, layer.inputs_padded - i);
   }
-  for (; i < layer.inputs; ++i)
-    q[i] = encode(static_cast<int>(quantise(in[i], layer.inverse_input_scale, layer.qmin, layer.qmax)), offset);
-  for (; i < layer.inputs_padded; ++i) q[i] = encode(0, offset);
 }
 
 template <class Ops>

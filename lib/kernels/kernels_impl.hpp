@@ -7,6 +7,7 @@
 // share an inline function, or the linker could hand an AVX-512 copy to the SSE2 path.
 #pragma once
 
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 
@@ -221,6 +222,24 @@ void Kernels<Arch>::dense_single(const PackedDense& layer, const float* in, floa
                                     layer.activation);
     }
   }
+}
+
+// The exponent bits of every value, compared in registers: all ones is NaN or infinite.
+template <class Arch>
+bool Kernels<Arch>::all_finite(const float* v, std::size_t n) {
+  using BI = xsimd::batch<std::int32_t, Arch>;
+  constexpr std::size_t L = BI::size;
+  const BI exponent(0x7f800000);
+  auto bad = BI(0) != BI(0);
+  std::size_t i = 0;
+  for (; i + L <= n; i += L) {
+    const BI bits = BI::load_unaligned(static_cast<const std::int32_t*>(static_cast<const void*>(v + i)));
+    bad = bad | ((bits & exponent) == exponent);
+  }
+  if (xsimd::any(bad)) return false;
+  for (; i < n; ++i)
+    if (!std::isfinite(v[i])) return false;
+  return true;
 }
 
 template <class Arch>

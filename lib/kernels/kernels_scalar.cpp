@@ -63,6 +63,21 @@ void Kernels<ScalarArch>::dense_batch(const PackedDense& layer, const float* in,
     dense_row(layer, in + r * in_stride, out + r * out_stride, nullptr, layer.inputs);
 }
 
+bool all_finite_portable(const float* v, std::size_t n) noexcept {
+  std::uint32_t bad = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    std::uint32_t bits;
+    std::memcpy(&bits, v + i, sizeof bits);
+    bad |= static_cast<std::uint32_t>((bits & 0x7f800000u) == 0x7f800000u);
+  }
+  return bad == 0;
+}
+
+template <>
+bool Kernels<ScalarArch>::all_finite(const float* v, std::size_t n) {
+  return all_finite_portable(v, n);
+}
+
 // int8 without SIMD: the same packed layout, the same arithmetic as the reference.
 namespace {
 
