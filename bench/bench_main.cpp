@@ -167,13 +167,16 @@ void raw_copy(benchmark::State& state) {
   state.counters["batch"] = 1;
 }
 
-void lmm_single(benchmark::State& state, const Model* m, bool decode, double macs) {
+// One pose per call, of a random database frame (or, with same_frame, of one frame every call:
+// its x and z stay in cache, so the difference to the random case is the database row's fetch).
+void lmm_single_frames(benchmark::State& state, const Model* m, bool decode, double macs, bool same_frame) {
   Workspace ws(*m);
   std::vector<float> y(m->pose_size());
   Pose pose(m->skeleton());
   std::size_t k = 0;
+  const std::size_t cycle = same_frame ? 1 : g->random_frames.size();
   for (auto _ : state) {
-    const std::uint32_t f = g->random_frames[k++ % g->random_frames.size()];
+    const std::uint32_t f = g->random_frames[k++ % cycle];
     Status s = decompress_frame(*m, f, ws, y);
     if (s && decode) s = decode_local_pose(*m, y, pose);
     if (!s) return fail(state, s);
@@ -183,6 +186,10 @@ void lmm_single(benchmark::State& state, const Model* m, bool decode, double mac
   state.SetItemsProcessed(state.iterations());
   state.counters["batch"] = 1;
   state.counters["macs_per_pose"] = macs;
+}
+
+void lmm_single(benchmark::State& state, const Model* m, bool decode, double macs) {
+  lmm_single_frames(state, m, decode, macs, false);
 }
 
 void lmm_batch(benchmark::State& state, const Model* m, std::size_t n, double macs) {
@@ -401,6 +408,10 @@ void register_int8(bool quick, double macs_dense) {
     const std::string name = kernel_path_name(p);
     const Model* sparse = s.models.at("int8/" + name).get();
     benchmark::RegisterBenchmark(("lmm_int8/" + name + "/single").c_str(), lmm_single, sparse, false, macs_dense);
+    // The experiment behind the single-pose limit: the same pose without the random row's fetch.
+    if (p == available_kernel_paths().back())
+      benchmark::RegisterBenchmark(("lmm_int8/" + name + "/single_same_frame").c_str(), lmm_single_frames, sparse,
+                                   false, macs_dense, true);
     for (std::size_t n : kBatches) {
       if (quick && p == KernelPath::Scalar && n > kQuickScalarMaxBatch) continue;
       benchmark::RegisterBenchmark(("lmm_int8/" + name + "/batch/" + std::to_string(n)).c_str(), lmm_batch, sparse, n,
