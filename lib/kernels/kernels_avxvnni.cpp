@@ -13,7 +13,8 @@ struct OpsAvxVnni : OpsDefaults<Avx2> {
   static constexpr bool kOffset = true;
   static constexpr int kBatchRows = 6;  // 12 accumulators, 2 weight registers and a broadcast of 16
   static constexpr int kBatchRegs = 2;
-  static constexpr int kBlockPanels = 1;  // a batch tile's columns, contiguous
+  static constexpr int kBlockPanels = 1;    // a batch tile's columns, contiguous
+  static constexpr int kAccumulators = 12;  // six blocks at once in the single-pose kernel
   // In place, as on AVX-512 VNNI ({vex}: the AVX-VNNI encoding, not AVX512-VL's).
   static V dot(V acc, V x, V w) noexcept {
 #if defined(__GNUC__) && !defined(__clang__)
