@@ -14,8 +14,8 @@
 #include <vector>
 
 #include "commands.h"
-#include "format/bounds.h"
 #include "files.h"
+#include "format/bounds.h"
 #include "lmm/lmm.h"
 #include "model_writer.h"
 

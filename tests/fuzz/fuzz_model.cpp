@@ -1,11 +1,11 @@
 // The libFuzzer harness of everything a model file reaches: load_memory (the FlatBuffers verifier
 // and the semantic validation), then, on what loads, every network on zeros and on the database's
 // rows, decompress_frames and decode_pose on the first, middle and last frames, the raw lookup,
-// the Stepper and Projector, a matching search, and characters ticking in both modes. The runtime promises that nothing here
-// crashes or reads out of bounds (ASan + UBSan catch it), that a failure is a Status with a
-// message, and that an ok result is finite: the harness traps where one of those does not hold.
-// Built by ./run fuzz with clang's libFuzzer; replay_main.cpp runs the same function over the
-// seed corpus and tests/fuzz/regressions in every ./run test.
+// the Stepper and Projector, a matching search, and characters ticking in both modes. The
+// runtime promises that nothing here crashes or reads out of bounds (ASan + UBSan catch it), that
+// a failure is a Status with a message, and that an ok result is finite: the harness traps where
+// one of those does not hold. Built by ./run fuzz with clang's libFuzzer; replay_main.cpp runs the
+// same function over the seed corpus and tests/fuzz/regressions in every ./run test.
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
