@@ -78,8 +78,9 @@ def reference_evaluate(means, layers, x):
 def test_imported_network_evaluates_as_the_reference(tmp_path, run_lmm, name):
     """The runtime, run through `lmm eval` on the imported model, computes what the reference
     computes from its own file, on random rows and on rows near the input mean. Outputs of std 0
-    (the decompressor's 331, 333, 335, and 100 more of std near 1e-15) are exactly their mean: import-holden used to store std 1
-    there, which gave the untrained raw network output instead."""
+    (the decompressor's 331, 333, 335, and 100 more of std near 1e-15) are exactly their
+    mean: import-holden used to store std 1 there, which gave the untrained raw network output
+    instead."""
     src = HOLDEN / f"{name}.bin"
     model = tmp_path / f"{name}.lmm"
     run_lmm("import-holden", src, model)
