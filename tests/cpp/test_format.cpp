@@ -25,6 +25,17 @@ void expect_error(const Result<Model>& r, ErrorCode code, const std::string& fra
       << "message '" << r.status().message() << "' lacks '" << fragment << "'";
 }
 
+// The database's x stored as int8 (all 3s, scale 0.1 per column).
+tools::TensorSpec& store_x_as_int8(tools::ModelSpec& s) {
+  tools::TensorSpec& x = *s.db_x;
+  x.dtype = tools::SpecDType::I8;
+  x.i8.assign(x.f32.size(), 3);
+  x.f32.clear();
+  x.scales_per_row = false;
+  x.scales.assign(x.cols, 0.1f);
+  return x;
+}
+
 std::string temp_path(const char* name) {
   return std::string(::testing::TempDir()) + "/" + name + "_" + std::to_string(::getpid());
 }
@@ -195,13 +206,7 @@ TEST(Format, ScalesMustBePositiveAndFinite) {
 
   for (float bad : {0.0f, -0.5f, std::numeric_limits<float>::quiet_NaN()}) {
     s = small_spec();
-    tools::TensorSpec& x = *s.db_x;
-    x.dtype = tools::SpecDType::I8;
-    x.i8.assign(x.f32.size(), 3);
-    x.f32.clear();
-    x.scales_per_row = false;
-    x.scales.assign(x.cols, 0.1f);
-    x.scales[5] = bad;
+    store_x_as_int8(s).scales[5] = bad;
     expect_error(load_spec(s), ErrorCode::InvalidModel, "database x: scale 5 is");
   }
 
@@ -258,12 +263,7 @@ TEST(Format, ScalesStdsAndMeansStayWhereTheirProductsAreFinite) {
   expect_error(load_spec(s), ErrorCode::InvalidModel, "decompressor input mean: value 1 is -3e+12");
 
   s = small_spec();
-  tools::TensorSpec& x = *s.db_x;
-  x.dtype = tools::SpecDType::I8;
-  x.i8.assign(x.f32.size(), 3);
-  x.f32.clear();
-  x.scales_per_row = false;
-  x.scales.assign(x.cols, 0.1f);
+  tools::TensorSpec& x = store_x_as_int8(s);
   x.offsets.assign(x.cols, 0.0f);
   ASSERT_TRUE(load_spec(s).ok()) << load_spec(s).status().message();
   x.offsets[4] = 1e38f;
