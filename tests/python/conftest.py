@@ -23,6 +23,19 @@ def lmm_bin() -> str:
     return path
 
 
+def run_timed_verb(*argv):
+    """`python -m lmm_train ARGV`, timed by lmm_bench_models where it is built (a verb that takes
+    --bench): (the completed process, whether it was timed). A failure fails the test."""
+    bench = Path(lmm_bin()).parents[1] / "bench" / "lmm_bench_models"
+    cmd = [sys.executable, "-m", "lmm_train", *map(str, argv)]
+    if bench.exists():
+        cmd += ["--bench", str(bench)]
+    env = {**os.environ, "PYTHONPATH": str(REPO / "train"), "OPENBLAS_NUM_THREADS": "1"}
+    r = subprocess.run(cmd, capture_output=True, text=True, env=env)
+    assert r.returncode == 0, r.stderr[-3000:]
+    return r, bench.exists()
+
+
 @pytest.fixture
 def run_lmm():
     def run(*args, check=True):

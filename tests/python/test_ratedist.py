@@ -1,14 +1,10 @@
 """The rate-distortion run (ratedist.py, ratedist_report.py): its variants, and a tiny run end to
 end (fine-tuned, exported, measured by the runtime, timed, reported beside ACL's points)."""
 import json
-import os
-import subprocess
-import sys
-from pathlib import Path
 
 import pytest
 
-from conftest import REPO, lmm_bin, walk4
+from conftest import lmm_bin, run_timed_verb, walk4
 from lmm_train import fit, ratedist, ratedist_report
 from lmm_train.errors import UserError
 
@@ -51,17 +47,11 @@ def tiny_run(tmp_path_factory):
                                       batch=16, log_every=10, checkpoint_every=1000), tmp / "fit", log=lambda m: None)
     t.run()
     fit.write_summary(tmp / "fit", {"iterations": 60})
-    bench = Path(lmm_bin()).parents[1] / "bench" / "lmm_bench_models"
-    cmd = [sys.executable, "-m", "lmm_train", "rate-distortion", str(tmp / "db.npz"), "--work", str(tmp / "work"),
-           "--out", str(tmp / "out"), "--fit", str(tmp / "fit"), "--lmm", lmm_bin(), "--iterations", "4",
-           "--max-frames", "120", "--only", "z-i8", "--only", "ft-k4-b128", "--only",
-           "ft-k4-b128-refined*", "--bench-time", "0.002"]
-    if bench.exists():
-        cmd += ["--bench", str(bench)]
-    env = {**os.environ, "PYTHONPATH": str(REPO / "train"), "OPENBLAS_NUM_THREADS": "1"}
-    r = subprocess.run(cmd, capture_output=True, text=True, env=env)
-    assert r.returncode == 0, r.stderr[-3000:]
-    return tmp, bench.exists()
+    _, timed = run_timed_verb("rate-distortion", tmp / "db.npz", "--work", tmp / "work", "--out", tmp / "out",
+                              "--fit", tmp / "fit", "--lmm", lmm_bin(), "--iterations", "4", "--max-frames", "120",
+                              "--only", "z-i8", "--only", "ft-k4-b128", "--only", "ft-k4-b128-refined*",
+                              "--bench-time", "0.002")
+    return tmp, timed
 
 
 def test_a_tiny_run_reports_every_row_beside_acl(tiny_run):

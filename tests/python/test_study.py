@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import REPO, lmm_bin, walk4
+from conftest import REPO, lmm_bin, run_timed_verb, walk4
 from lmm_train import study, study_report
 from lmm_train.errors import UserError
 
@@ -40,16 +40,10 @@ def test_ratio_is_the_studys_formula():
 
 
 def _study(db_path, work, out, *extra):
-    bench = Path(lmm_bin()).parents[1] / "bench" / "lmm_bench_models"
-    cmd = [sys.executable, "-m", "lmm_train", "study", str(db_path), "--work", str(work), "--out", str(out),
-           "--iterations", str(ITERATIONS), "--width", str(WIDTH), "--lmm", lmm_bin(),
-           "--holden", str(REPO.parent / "shared/anchors/holden-lmm/decompressor.bin"), "--bench-time", "0.002", *extra]
-    if bench.exists():
-        cmd += ["--bench", str(bench)]
-    env = {**os.environ, "PYTHONPATH": str(REPO / "train"), "OPENBLAS_NUM_THREADS": "1"}
-    r = subprocess.run(cmd, capture_output=True, text=True, env=env)
-    assert r.returncode == 0, r.stderr[-3000:]
-    return r, bench.exists()
+    return run_timed_verb("study", db_path, "--work", work, "--out", out, "--iterations", ITERATIONS,
+                          "--width", WIDTH, "--lmm", lmm_bin(),
+                          "--holden", REPO.parent / "shared/anchors/holden-lmm/decompressor.bin",
+                          "--bench-time", "0.002", *extra)
 
 
 @pytest.fixture(scope="module")
