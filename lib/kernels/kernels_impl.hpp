@@ -23,10 +23,9 @@ namespace lmm::detail {
 
 // The register tiling of the float kernels on one instruction set.
 struct FloatTuningDefaults {
-  static constexpr int kSingleAccumulators = 8;      // registers of accumulators in the matrix-vector kernel
-  static constexpr int kBatchRows = 3;               // rows (characters) in the matrix-matrix register tile
-  static constexpr int kBatchRegs = 4;               // registers of outputs in the matrix-matrix register tile
-  static constexpr std::uint32_t kPrefetchRows = 4;  // non-zero rows to prefetch ahead, 0 for none
+  static constexpr int kSingleAccumulators = 8;  // registers of accumulators in the matrix-vector kernel
+  static constexpr int kBatchRows = 3;           // rows (characters) in the matrix-matrix register tile
+  static constexpr int kBatchRegs = 4;           // registers of outputs in the matrix-matrix register tile
 };
 
 // No definition: every path that instantiates Kernels<Arch> says its own.
@@ -96,14 +95,11 @@ inline void single_block(const float* block, const float* bias, const float* in,
   B acc[K];
   for (int k = 0; k < K; ++k) acc[k] = B::load_aligned(bias + k * W);
   if (idx != nullptr) {
-    // Skipped rows break the hardware prefetchers' stride detection; the rows to come are known.
-    constexpr std::uint32_t ahead = FloatTuning<Arch>::kPrefetchRows;
+    // No software prefetch of the rows to come, though they are known: one prefetch per line
+    // made AVX-512's single pose 17% slower on Zen 5 (a row is 16 lines), and no path faster
+    // (bench: experiment/float_layer/<path>/single/.../zeros_random against zeros_last).
     for (std::uint32_t c = 0; c < count; ++c) {
       const std::uint32_t i = idx[c];
-      if constexpr (ahead > 0) {
-        const float* next = block + idx[c + ahead < count ? c + ahead : count - 1] * stride;
-        for (std::size_t line = 0; line < stride; line += 16) __builtin_prefetch(next + line);
-      }
       const B x(in[i]);
       const float* w = block + i * stride;
       for (int k = 0; k < K; ++k) acc[k] = madd(x, B::load_aligned(w + k * W), acc[k]);
