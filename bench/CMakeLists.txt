@@ -25,7 +25,7 @@ if(NOT TARGET benchmark::benchmark)
 endif()
 find_package(Eigen3 CONFIG QUIET)
 
-add_executable(lmm_bench bench_main.cpp peers.cpp limits_x86.cpp)
+add_executable(lmm_bench bench_main.cpp experiments.cpp peers.cpp limits_x86.cpp)
 # The suite reads a model's insides through the library's internal lib/format/inspect.h only.
 target_include_directories(lmm_bench PRIVATE ${PROJECT_SOURCE_DIR}/lib)
 target_link_libraries(lmm_bench PRIVATE lmm::lmm benchmark::benchmark)

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "bench_config.h"
+#include "experiments.h"
 #include "format/inspect.h"
 #include "limits.h"
 #include "lmm/lmm.h"
@@ -27,7 +28,7 @@ namespace lmm::bench {
 namespace {
 
 struct Options {
-  std::string model, raw, holden, int8;
+  std::string model, raw, holden, int8, int8_all;
   bool quick = false;
   std::vector<char*> benchmark_args;  // argv[0] and what the suite does not take, for Google Benchmark
 };
@@ -98,6 +99,15 @@ double sparse_macs(const Model& m, NetworkRole role, const std::vector<float>& i
 
 double dense_macs(const Model& m, NetworkRole role = NetworkRole::Decompressor) {
   return double(m.network(role)->multiply_adds());
+}
+
+// The multiply-adds of the network's int8 layers (the rest are float32): report.py bounds a
+// pose by both peaks and both weight sizes.
+double int8_macs(const Model& m, NetworkRole role = NetworkRole::Decompressor) {
+  double macs = 0.0;
+  for (const LayerInfo& l : m.network(role)->layers)
+    if (l.dtype == DType::I8) macs += double(l.inputs) * double(l.outputs);
+  return macs;
 }
 
 void fail(benchmark::State& state, const Status& s) { state.SkipWithError(s.message().c_str()); }
@@ -186,6 +196,7 @@ void lmm_single_frames(benchmark::State& state, const Model* m, bool decode, dou
   state.SetItemsProcessed(state.iterations());
   state.counters["batch"] = 1;
   state.counters["macs_per_pose"] = macs;
+  state.counters["int8_macs_per_pose"] = int8_macs(*m);
 }
 
 void lmm_single(benchmark::State& state, const Model* m, bool decode, double macs) {
@@ -207,6 +218,7 @@ void lmm_batch(benchmark::State& state, const Model* m, std::size_t n, double ma
   state.SetItemsProcessed(state.iterations() * static_cast<std::int64_t>(n));
   state.counters["batch"] = double(n);
   state.counters["macs_per_pose"] = macs;
+  state.counters["int8_macs_per_pose"] = int8_macs(*m);
 }
 
 void lmm_given(benchmark::State& state, const Model* m, const std::vector<float>* inputs, double macs) {
@@ -401,21 +413,26 @@ void register_peers(double macs_sparse, double macs_dense) {
   }
 }
 
-void register_int8(bool quick, double macs_dense) {
+// `prefix`/<path>/single and batches on the int8 models loaded as `key`<path>: every path and
+// batch (int8 kernels differ on every path: VNNI, AVX-VNNI, maddubs, ...), or with `targets` the
+// paths and the batch the kernel targets name (the all-int8 twin).
+void register_int8(const std::string& prefix, const std::string& key, bool quick, bool targets, double macs_dense) {
   Suite& s = *g;
-  // int8 kernels differ on every path (VNNI, AVX-VNNI, maddubs, ...): all of them.
   for (KernelPath p : available_kernel_paths()) {
+    if (targets && p < KernelPath::AVX2) continue;
     const std::string name = kernel_path_name(p);
-    const Model* sparse = s.models.at("int8/" + name).get();
-    benchmark::RegisterBenchmark(("lmm_int8/" + name + "/single").c_str(), lmm_single, sparse, false, macs_dense);
+    const Model* sparse = s.models.at(key + name).get();
+    std::string base = prefix;  // <prefix>/<path>/
+    base.append("/").append(name).append("/");
+    benchmark::RegisterBenchmark((base + "single").c_str(), lmm_single, sparse, false, macs_dense);
     // The experiment behind the single-pose limit: the same pose without the random row's fetch.
     if (p == available_kernel_paths().back())
-      benchmark::RegisterBenchmark(("lmm_int8/" + name + "/single_same_frame").c_str(), lmm_single_frames, sparse,
-                                   false, macs_dense, true);
+      benchmark::RegisterBenchmark((base + "single_same_frame").c_str(), lmm_single_frames, sparse, false, macs_dense,
+                                   true);
     for (std::size_t n : kBatches) {
       if (quick && p == KernelPath::Scalar && n > kQuickScalarMaxBatch) continue;
-      benchmark::RegisterBenchmark(("lmm_int8/" + name + "/batch/" + std::to_string(n)).c_str(), lmm_batch, sparse, n,
-                                   macs_dense);
+      if (targets && n != kMatchingBatch) continue;
+      benchmark::RegisterBenchmark((base + "batch/" + std::to_string(n)).c_str(), lmm_batch, sparse, n, macs_dense);
     }
   }
 }
@@ -507,34 +524,57 @@ std::string register_all() {
   benchmark::RegisterBenchmark("raw_copy_y/random", raw_copy);
   register_lmm(paths, s.options.quick, macs_sparse, macs_dense);
   register_peers(macs_sparse, macs_dense);
-  if (!s.options.int8.empty()) register_int8(s.options.quick, macs_dense);
+  if (!s.options.int8.empty()) register_int8("lmm_int8", "int8/", s.options.quick, false, macs_dense);
+  if (!s.options.int8_all.empty()) register_int8("lmm_int8_all", "int8_all/", s.options.quick, true, macs_dense);
   register_matching(paths);
   if (s.holden) register_holden(paths);
 #if defined(__x86_64__)
-  return register_limits(macs_dense);
+  std::string bounds = register_limits(macs_dense);
 #else
-  return std::string();
+  std::string bounds;
 #endif
+  if (!s.options.int8.empty() || !s.options.int8_all.empty()) {
+    // On the all-int8 twin when there is one (its first layer is int8 too). The paths the kernel
+    // targets name (and ARM's): the narrow ones' kernels are not what limits a pose.
+    const std::string key = s.options.int8_all.empty() ? "int8/" : "int8_all/";
+    std::vector<PathModel> int8_models;
+    for (KernelPath p : available_kernel_paths())
+      if (p != KernelPath::Scalar && p != KernelPath::SSE2 && p != KernelPath::SSE41)
+        int8_models.push_back({p, s.models.at(key + kernel_path_name(p)).get()});
+    register_kernel_experiments(int8_models, {available_kernel_paths().back()}, s.bandwidth_buffer.data(),
+                                s.bandwidth_buffer.size());
+  }
+  // The float32 single-pose limit's experiment, on the best path with float kernels of its own.
+  register_float_experiments({{paths.back(), s.models.at(kernel_path_name(paths.back())).get()}}, nz);
+  return bounds;
 }
 
 // ---- main: parse, load and check, prepare, run -------------------------------------------
 
 constexpr const char* kUsage =
-    "usage: lmm_bench --model model.lmm --raw raw.lmm [--int8 model_int8.lmm] [--holden holden.lmm] [--quick]\n"
-    "                 [benchmark flags]\n";
+    "usage: lmm_bench --model model.lmm --raw raw.lmm [--int8 model_int8.lmm] [--int8-all model_all_int8.lmm]\n"
+    "                 [--holden holden.lmm] [--quick] [benchmark flags]\n";
 
 // false when the suite only printed its help.
 bool parse(int argc, char** argv, Options* o) {
   o->benchmark_args = {argv[0]};
   for (int i = 1; i < argc; ++i) {
     const std::string a = argv[i];
-    if ((a == "--model" || a == "--raw" || a == "--holden" || a == "--int8") && i + 1 < argc) {
-      (a == "--model" ? o->model : a == "--raw" ? o->raw : a == "--int8" ? o->int8 : o->holden) = argv[++i];
+    if ((a == "--model" || a == "--raw" || a == "--holden" || a == "--int8" || a == "--int8-all") && i + 1 < argc) {
+      (a == "--model"      ? o->model
+       : a == "--raw"      ? o->raw
+       : a == "--int8"     ? o->int8
+       : a == "--int8-all" ? o->int8_all
+                           : o->holden) = argv[++i];
     } else if (a == "--quick") {
       o->quick = true;
     } else if (a == "--help" || a == "-h") {
-      std::printf("%s  --model  a float32 model (its network also runs the peers); --int8 the same network quantised\n",
-                  kUsage);
+      std::printf(
+          "%s  --model     a float32 model (its network also runs the peers)\n"
+          "  --int8      the same network quantised (lmm_train quantise: its first layer stays float32)\n"
+          "  --int8-all  the same network with every layer int8 (lmm_train quantise --all-int8): the kernel\n"
+          "              targets' second network, and the kernel experiments' (experiments.cpp)\n",
+          kUsage);
       benchmark::Initialize(&argc, argv);
       return false;
     } else {
@@ -553,6 +593,7 @@ void load_and_check(Suite& suite) {
     suite.models[name + "/dense"] = load(o.model, p, false);
     if (!o.holden.empty()) suite.models["holden/" + name] = load(o.holden, p, true);
     if (!o.int8.empty()) suite.models["int8/" + name] = load(o.int8, p, true);
+    if (!o.int8_all.empty()) suite.models["int8_all/" + name] = load(o.int8_all, p, true);
   }
   suite.raw = load(o.raw, KernelPath::Scalar, true);
   suite.model = suite.models.at(kernel_path_name(KernelPath::Scalar)).get();

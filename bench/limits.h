@@ -19,6 +19,11 @@ std::int32_t dot_peak_avx512bw_maddubs(std::int64_t iterations);
 // Reads data[0 .. floats) `passes` times, in whole chunks of kBandwidthChunkFloats (64-byte aligned).
 float read_bandwidth(const float* data, std::size_t floats, std::int64_t passes);
 constexpr std::size_t kBandwidthChunkFloats = 128;
+// Reads data[0 .. floats) `passes` times as `streams` equal runs side by side: each step reads
+// kStreamStepFloats (256 bytes) from every run in turn, as the int8 single-pose kernel reads the
+// blocks of weights it keeps accumulators for (the experiment behind its limit).
+float read_streams(const float* data, std::size_t floats, std::size_t streams, std::int64_t passes);
+constexpr std::size_t kStreamStepFloats = 64;
 
 // Per round: 12 accumulators x lanes.
 constexpr std::int64_t kFmaAccumulators = 12;

@@ -159,5 +159,25 @@ __attribute__((target("avx512f"))) float read_bandwidth(const float* data, std::
                                             _mm512_add_ps(_mm512_add_ps(s4, s5), _mm512_add_ps(s6, s7))));
 }
 
+__attribute__((target("avx512f"))) float read_streams(const float* data, std::size_t floats, std::size_t streams,
+                                                      std::int64_t passes) {
+  const std::size_t steps = floats / (streams * kStreamStepFloats);
+  const std::size_t per = steps * kStreamStepFloats;  // floats of one stream
+  __m512 s0 = _mm512_setzero_ps(), s1 = s0, s2 = s0, s3 = s0;
+  for (std::int64_t p = 0; p < passes; ++p) {
+    for (std::size_t i = 0; i < per; i += kStreamStepFloats) {
+      for (std::size_t s = 0; s < streams; ++s) {
+        const float* q = data + s * per + i;
+        s0 = _mm512_add_ps(s0, _mm512_load_ps(q));
+        s1 = _mm512_add_ps(s1, _mm512_load_ps(q + 16));
+        s2 = _mm512_add_ps(s2, _mm512_load_ps(q + 32));
+        s3 = _mm512_add_ps(s3, _mm512_load_ps(q + 48));
+      }
+    }
+    __asm__ volatile("" : "+v"(s0));
+  }
+  return _mm512_reduce_add_ps(_mm512_add_ps(_mm512_add_ps(s0, s1), _mm512_add_ps(s2, s3)));
+}
+
 }  // namespace lmm::bench
 #endif

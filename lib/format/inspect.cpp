@@ -55,4 +55,10 @@ bool kernel_path_has_own_float_kernels(KernelPath path) {
   return true;
 }
 
+const PackedNetwork* packed_network(const Model& model, NetworkRole role) noexcept {
+  return ModelAccess::impl(model).packed_network(role);
+}
+
+const KernelSet& model_kernels(const Model& model) noexcept { return *ModelAccess::impl(model).kernels; }
+
 }  // namespace lmm::detail

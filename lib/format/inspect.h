@@ -12,6 +12,11 @@
 #include "lmm/status.h"
 
 namespace lmm::detail {
+struct PackedNetwork;
+struct KernelSet;
+}  // namespace lmm::detail
+
+namespace lmm::detail {
 
 // One float32 dense layer as stored: weights row-major, outputs x inputs.
 struct DenseView {
@@ -43,5 +48,11 @@ Status reference_float_activations(const Model& model, NetworkRole role, Span<co
 // (available_kernel_paths() order): false on the paths whose own kernels are int8 only (VNNI, dot
 // product).
 bool kernel_path_has_own_float_kernels(KernelPath path);
+
+// The network of `role` as repacked at load for the model's kernel path, and that path's kernels
+// (kernels/packed.h, kernels/kernels.h): the kernel experiments time its layers one at a time.
+// nullptr when the model has no such network.
+const PackedNetwork* packed_network(const Model& model, NetworkRole role) noexcept;
+const KernelSet& model_kernels(const Model& model) noexcept;
 
 }  // namespace lmm::detail
