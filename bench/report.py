@@ -6,8 +6,8 @@ latency.png (time per pose against batch size) and rate_distortion_mean.png (byt
 against mean joint error, lmm's rows beside ACL's points).
 
     report.py --bench build/bench/lmm_bench --memory build/bench/lmm_memory \\
-              --model model.lmm --raw raw.lmm [--int8 model_int8.lmm] [--holden holden.lmm] [--quick] \\
-              [--out DIR]
+              --model model.lmm --raw raw.lmm [--int8 model_int8.lmm] [--int8-all model_all_int8.lmm] \\
+              [--holden holden.lmm] [--quick] [--out DIR]
     report.py --from-results [DIR] [--out DIR]     rewrite the report from a run's bench.json and memory.json
 
 --out defaults to build/bench-results (./run bench); ./run bench --record writes bench/results.
@@ -29,8 +29,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_OUT = Path(os.environ.get("LMM_BUILD_DIR", ROOT / "build")) / "bench-results"
 RECORDED = ROOT / "bench" / "results"
-FILE_ROLES = ("model", "raw", "int8", "holden")
+FILE_ROLES = ("model", "raw", "int8", "int8_all", "holden")
 FILE_LABELS = {"model": "model (float32)", "raw": "raw database", "int8": "int8 twin",
+               "int8_all": "all-int8 twin (lmm_int8_all/... and experiment/int8_layer/... cases)",
                "holden": "reference LMM decompressor (holden_net/... cases)"}
 
 
@@ -51,6 +52,8 @@ def run_bench(args, out: Path) -> dict:
         cmd += ["--holden", args.holden]
     if args.int8:
         cmd += ["--int8", args.int8]
+    if args.int8_all:
+        cmd += ["--int8-all", args.int8_all]
     if args.quick:
         cmd += ["--quick", "--benchmark_min_time=0.05"]
     else:
@@ -109,7 +112,7 @@ def machine_facts(bench_binary: str) -> dict:
 def file_paths(bench: dict, args) -> dict:
     ctx = bench.get("context", {})
     return {role: p for role, p in (("model", args.model or ctx.get("model")), ("raw", args.raw or ctx.get("raw")),
-                                    ("int8", args.int8), ("holden", args.holden)) if p}
+                                    ("int8", args.int8), ("int8_all", args.int8_all), ("holden", args.holden)) if p}
 
 
 def describe_files(paths: dict, lmm: str | None, before: float | None = None) -> dict:
@@ -265,41 +268,65 @@ def display_path(path: Path) -> str:
         return path.name
 
 
+# The path whose float32 kernels an int8-only path runs for a network's float32 layers.
+FLOAT_KERNELS_OF = {"avx512vnni": "avx512", "avxvnni": "avx2", "neondot": "neon"}
+
+
+class Limits:
+    """A case's bounds from the run's own limits: the arithmetic (multiply-adds over the peak of the
+    path's instructions: float32 layers at the FMA peak, int8 layers, counted by the suite's
+    int8_macs_per_pose, at the dot product's) and, for a single pose, the weight stream (4 bytes a
+    float32 multiply-add, 1 an int8 one, at the read bandwidth of the buffer closest in size)."""
+
+    def __init__(self, c: dict, limits: dict):
+        self.c, self.limits = c, limits
+        self.bw = {int(k.split("/")[-1]): v["counters"]["bytes_per_second"] for k, v in c.items()
+                   if k.startswith("limit/read_bandwidth/")}
+        # peers are built -march=native: the widest FMA
+        self.widest_fma = max((v["counters"]["macs_per_second"] for k, v in c.items() if k.startswith("limit/fma/")),
+                              default=None)
+
+    def _peak(self, key: str) -> float | None:
+        limit = self.limits.get(key)
+        return self.c[limit]["counters"]["macs_per_second"] if limit in self.c else None
+
+    def int8_peak(self, name: str) -> float | None:
+        return self._peak(f"lmm_int8/{name.split('/')[1]}")
+
+    def pose(self, name: str, v: dict) -> tuple:
+        """(arithmetic limit, weight-stream limit) in ns per pose; None where unknown."""
+        if not v["macs"]:
+            return None, None
+        parts = name.split("/")
+        if parts[0] in ("lmm_int8", "lmm_int8_all"):
+            i8 = v["counters"].get("int8_macs_per_pose", v["macs"])
+            f32 = v["macs"] - i8
+            path = parts[1]
+            peaks = (self._peak(f"lmm/{FLOAT_KERNELS_OF.get(path, path)}") if f32 else 1.0, self.int8_peak(name))
+        elif "lmm" in parts:
+            i8, f32 = 0.0, v["macs"]
+            peaks = (self._peak(f"lmm/{parts[parts.index('lmm') + 1]}"), 1.0)
+        else:
+            i8, f32 = 0.0, v["macs"]
+            peaks = (self.widest_fma, 1.0)
+        arith = (f32 / peaks[0] + i8 / peaks[1]) * 1e9 if all(peaks) else None
+        weight_bytes = f32 * 4 + i8
+        bw_case = self.bw.get(min(self.bw, key=lambda b: abs(b - weight_bytes))) if self.bw else None
+        stream = weight_bytes / bw_case * 1e9 if bw_case and v["batch"] == 1 else None
+        return arith, stream
+
+
 # ---- the report ----------------------------------------------------------------------------
 
 def report(bench: dict, mem: dict, args, out: Path, rd: dict | None, rd_path: Path | None) -> str:
     c = in_suite_order(bench, cases(bench))
     ctx = bench["context"]
     limits = limit_of_path(ctx)
-    bw = {int(k.split("/")[-1]): v["counters"]["bytes_per_second"] for k, v in c.items()
-          if k.startswith("limit/read_bandwidth/")}
     raw_ns = c.get("raw_lookup/random", {}).get("ns_per_pose")
     peer_ns = c.get("peer/holden_loop/single", {}).get("ns_per_pose")
-    fma = {k: v for k, v in c.items() if k.startswith("limit/fma/")}
 
-    def limit_ns(name, v):
-        """(arithmetic limit, weight-stream limit) in ns per pose."""
-        if not v["macs"]:
-            return None, None
-        parts = name.split("/")
-        if parts[0] == "lmm_int8":
-            limit = limits.get(f"lmm_int8/{parts[1]}")
-            peak = c[limit]["counters"]["macs_per_second"] if limit in c else None
-            bytes_per_weight = 1
-        elif "lmm" in parts:
-            limit = limits.get(f"lmm/{parts[parts.index('lmm') + 1]}")
-            peak = c[limit]["counters"]["macs_per_second"] if limit in c else None
-            bytes_per_weight = 4
-        else:
-            # peers are built -march=native: the widest FMA
-            peak = max((f["counters"]["macs_per_second"] for f in fma.values()), default=None)
-            bytes_per_weight = 4
-        arith = v["macs"] / peak * 1e9 if peak else None
-        bw_case = bw.get(min(bw, key=lambda b: abs(b - v["macs"] * bytes_per_weight))) if bw else None
-        stream = v["macs"] * bytes_per_weight / bw_case * 1e9 if bw_case and v["batch"] == 1 else None
-        return arith, stream
-
-    timed = [v for k, v in c.items() if not k.startswith("limit/")]
+    lim = Limits(c, limits)
+    timed = [v for k, v in c.items() if not k.startswith(("limit/", "experiment/"))]
     reps = max((v["reps"] for v in timed), default=1)
     lines = ["# lmm benchmark report\n"]
     source = "" if args.from_results is None else f", from the results of the run of {ctx.get('date', 'unknown date')}"
@@ -311,16 +338,18 @@ def report(bench: dict, mem: dict, args, out: Path, rd: dict | None, rd_path: Pa
     lines.append("")
     lines += headline(c, raw_ns, peer_ns, reps)
     lines.append("")
+    import report_targets
+    lines += report_targets.section(c, lim, best_of, fmt)
 
     lines.append("## Every case\n")
     lines.append("| case | ns per pose | min-max | cv | poses/s | x raw lookup | x reference loop's speed "
                  "| % of FMA limit | % of weight-stream limit |")
     lines.append("|---|---:|---:|---:|---:|---:|---:|---:|---:|")
     for name, v in c.items():
-        if name.startswith("limit/"):
+        if name.startswith(("limit/", "experiment/")):
             continue
         ns = v["ns_per_pose"]
-        arith, stream = limit_ns(name, v)
+        arith, stream = lim.pose(name, v)
         # The raw lookup and the peer stand for the decompressor: no ratio for the other networks.
         other_net = "/stepper/" in name or "/projector/" in name
         speed_up = fmt(peer_ns / ns, 2) if peer_ns and name.startswith(("lmm", "peer")) and not other_net else "-"
@@ -490,7 +519,8 @@ def legend(reps: int) -> list:
     spread = (f"the fastest and the slowest of the {reps} repetitions, in ns per pose" if reps > 1
               else "'-': a single repetition")
     return [
-        "Cases: `lmm/<path>/...` float32 kernels, `lmm_int8/<path>/...` int8 kernels, `peer/...` other "
+        "Cases: `lmm/<path>/...` float32 kernels, `lmm_int8/<path>/...` int8 kernels (the int8 twin: its first "
+        "layer float32), `lmm_int8_all/<path>/...` the all-int8 twin, `peer/...` other "
         "implementations of the same network, `holden_net/...` the reference network; `single` one pose "
         "(skipping zero inputs), `single_dense` without skipping, `single+decode` with the local pose decoded, "
         "`batch/N` N characters per call; `.../stepper/...` and `.../projector/...` time those networks (no ratios: "
@@ -550,6 +580,7 @@ def main() -> int:
     p.add_argument("--raw", help="the raw pose database (needed to run)")
     p.add_argument("--holden")
     p.add_argument("--int8", help="the same network quantised (int8 cases)")
+    p.add_argument("--int8-all", help="the same network with every layer int8 (lmm_int8_all cases, the experiments)")
     p.add_argument("--quick", action="store_true", help="short single repetitions (bench_quick.json, report_quick.md)")
     p.add_argument("--filter")
     p.add_argument("--out", help=f"output folder (default: {display_path(DEFAULT_OUT)}; with --from-results DIR, DIR)")

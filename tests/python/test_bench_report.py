@@ -32,6 +32,36 @@ TIMED = {
     "peer/eigen/batch/8": (8, [8 * 9000.0, 8 * 9100.0, 8 * 8900.0]),
     "peer/eigen/batch/256": (256, [256 * 3400.0, 256 * 3300.0, 256 * 3500.0]),
 }
+# The all-int8 twin's cases and the kernel experiments: name -> (batch, ns per iteration, counters).
+INT8_MACS_FLOAT_FIRST = 172_544.0  # 512 x 337: the float32-first network's int8 multiply-adds
+EXTRA = {
+    "lmm_int8_all/avx2/single": (1, [3000.0, 3100.0, 2900.0], {"macs_per_pose": MACS, "int8_macs_per_pose": MACS}),
+    "lmm_int8_all/avx2/batch/256": (256, [256 * 3000.0, 256 * 3050.0, 256 * 2950.0],
+                                    {"macs_per_pose": MACS, "int8_macs_per_pose": MACS}),
+    "lmm_int8/avx2/batch/64": (64, [64 * 1900.0, 64 * 1950.0, 64 * 1850.0],
+                               {"macs_per_pose": MACS, "int8_macs_per_pose": INT8_MACS_FLOAT_FIRST}),
+    "experiment/int8_layer/avx2/single/0": (1, [300.0, 310.0, 290.0],
+                                            {"weight_bytes": 30720.0, "bytes_per_second": 102e9}),
+    "experiment/int8_layer/avx2/single/1": (1, [1800.0, 1810.0, 1790.0],
+                                            {"weight_bytes": 180224.0, "bytes_per_second": 100e9}),
+    "experiment/int8_layer/avx2/single/1/inputs64": (1, [300.0, 300.0, 300.0],
+                                                     {"weight_bytes": 22528.0, "bytes_per_second": 75e9}),
+    "experiment/int8_layer/avx2/batch/0/256": (1, [256 * 500.0] * 3, {"weight_bytes": 30720.0,
+                                                                      "macs_per_second": 60e9}),
+    "experiment/int8_layer/avx2/batch/1/256": (1, [256 * 2200.0] * 3, {"weight_bytes": 180224.0,
+                                                                       "macs_per_second": 80e9}),
+    "experiment/read_streams/180224/1": (1, [1e6] * 3, {"buffer_bytes": 180224.0, "bytes_per_second": 150e9}),
+    "experiment/read_streams/180224/4": (1, [1e6] * 3, {"buffer_bytes": 180224.0, "bytes_per_second": 100e9}),
+    "experiment/float_layer/avx2/single/1/no_zeros": (1, [6000.0] * 3, {"weight_bytes": 720896.0,
+                                                                        "bytes_per_second": 120e9,
+                                                                        "nonzero_inputs": 512.0}),
+    "experiment/float_layer/avx2/single/1/zeros_random": (1, [5000.0] * 3, {"weight_bytes": 433664.0,
+                                                                            "bytes_per_second": 90e9,
+                                                                            "nonzero_inputs": 308.0}),
+    "experiment/float_layer/avx2/single/1/zeros_last": (1, [3600.0] * 3, {"weight_bytes": 433664.0,
+                                                                          "bytes_per_second": 120e9,
+                                                                          "nonzero_inputs": 308.0}),
+}
 LIMITS = {
     "limit/fma/avx2": ("macs_per_second", [50e9, 51e9, 45e9]),
     "limit/int8/avx2_maddubs": ("macs_per_second", [105e9, 100e9, 90e9]),
@@ -56,6 +86,8 @@ def synthetic_bench() -> dict:
     for name, (batch, reps) in TIMED.items():
         add(name, reps, {"batch": float(batch), **({"macs_per_pose": MACS} if name.startswith(("lmm", "peer"))
                                                    else {})})
+    for name, (batch, reps, counters) in EXTRA.items():
+        add(name, reps, {"batch": float(batch), **counters})
     for name, (counter, rates) in LIMITS.items():
         # A limit's repetitions differ in their rate; the time per iteration is the same.
         for i, r in enumerate(rates):
@@ -69,7 +101,7 @@ def synthetic_bench() -> dict:
                                      "lmm_int8/avx2=limit/int8/avx2_maddubs",
                "kernel_paths": "scalar avx2", "lmm_flags": "GNU 12.2.0, Release: ; peers: -O3 -march=native",
                "model": "/nonexistent-machine/out40/model.lmm", "raw": "/nonexistent-machine/out/raw.lmm"}
-    order = list(TIMED) + list(LIMITS)
+    order = list(TIMED) + list(EXTRA) + list(LIMITS)
     return {"context": context, "benchmarks": benchmarks, "registration_order": order}
 
 
@@ -136,6 +168,7 @@ def test_report_opens_with_a_headline_and_gives_every_case_its_spread(tmp_path):
     every = table_rows(text, "## Every case")
     assert every["case"][1:4] == ["ns per pose", "min-max", "cv"]
     assert set(TIMED) <= set(every)
+    assert not any(name.startswith("experiment/") for name in every)  # their own table
     for name, (batch, reps) in TIMED.items():
         lo, hi = min(reps) / batch, max(reps) / batch
         assert every[name][2] == f"{lo:,.0f}-{hi:,.0f}", name
@@ -180,3 +213,42 @@ def test_cases_without_repetitions_have_no_spread():
     c = report.cases(bench)["lmm/avx2/single"]
     assert c["ns_per_pose"] == 7000.0 and c["lo"] is None and c["cv"] is None
     assert report.spread_ns(c) == "-" and report.cv_text(c) == "-"
+
+
+def test_kernel_targets_say_met_or_missed_against_the_runs_limits_and_what_stops_the_missed(tmp_path):
+    _, _, text = run_report(tmp_path)
+    headings = re.findall(r"^## (.+)$", text, re.M)
+    assert headings[:2] == ["Headline", "Kernel targets"]
+    rows = {cells[1]: cells for cells in table_rows(text, "## Kernel targets").values()}
+    # float32 batch: 203,264 multiply-adds at the best FMA repetition (51 GMAC/s) = 3,986 ns against 4,800.
+    assert rows["lmm/avx2/batch/256"][3:7] == ["3,986", "83% of the peak", ">= 75% of the peak", "**met**"]
+    # all-int8 batch: at the maddubs peak (105 GMAC/s) 1,936 ns against 3,000: 65%, missed.
+    assert rows["lmm_int8_all/avx2/batch/256"][3:7] == ["1,936", "65% of the peak", ">= 70% of the peak", "missed"]
+    # The float32-first network without its int8 count is taken as all int8 (the suite's older results).
+    assert rows["lmm_int8/avx2/batch/256"][3] == "1,936"
+    # A single pose against its weight stream: 203,264 bytes at the 203,264-byte buffer's 155 GB/s.
+    assert rows["lmm_int8_all/avx2/single"][3:5] == ["1,311", "2.29x the stream"]
+    # float32 single: 4 bytes a multiply-add, at the 813,056-byte buffer's 177 GB/s: 4,594 ns against 7,000.
+    assert rows["lmm/avx2/single"][3:5] == ["4,594", "1.52x the stream"]
+    why = text.split("What stops the ones missed", 1)[1].split("###", 1)[0]
+    assert ("layer 0 (30,720 weight bytes) 500 ns per pose at 57% of the peak; layer 1 (180,224 weight bytes) "
+            "2,200 ns per pose at 76% of the peak") in why
+    assert "the rest of the pose (input normalisation, staging the database rows, the result check) 300 ns" in why
+    assert "streams its weights at 100 GB/s; reading a buffer of that size as one run goes at 150 GB/s, as 4 " \
+           "runs" in why
+    assert "at 120 GB/s when its 308 non-zero rows are the first ones (one run), and at 90 GB/s" in why
+    assert "**float32 batch 256, avx2**" not in why  # met: nothing to explain
+    experiments = table_rows(text, "### The kernel experiments")
+    assert experiments["experiment/int8_layer/avx2/batch/1/256"][1:] == ["563,200", "180,224", "-", "80.0"]
+
+
+def test_an_int8_network_with_a_float32_layer_is_bound_by_both_peaks():
+    spec = importlib.util.spec_from_file_location("bench_report", REPORT)
+    report = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(report)
+    bench = synthetic_bench()
+    c = report.cases(bench)
+    limits = report.Limits(c, report.limit_of_path(bench["context"]))
+    arith, stream = limits.pose("lmm_int8/avx2/batch/64", c["lmm_int8/avx2/batch/64"])
+    f32 = MACS - INT8_MACS_FLOAT_FIRST
+    assert arith == (f32 / 51e9 + INT8_MACS_FLOAT_FIRST / 105e9) * 1e9 and stream is None
