@@ -24,6 +24,16 @@ struct OpsAvx2 : OpsDefaults<Avx2> {
     const __m128i w16 = _mm_packs_epi32(_mm256_castsi256_si128(v), _mm256_extracti128_si256(v, 1));
     _mm_storel_epi64(reinterpret_cast<__m128i*>(dst), _mm_packs_epi16(w16, w16));
   }
+  // Inputs in [0, 127] (after a ReLU) need no sign adjustment: a pair of products is at most
+  // 2 * 127 * 127 = 32258, inside int16, so maddubs cannot saturate. Two instructions fewer per
+  // dot product.
+  struct NonNegative;
+};
+
+struct OpsAvx2::NonNegative : OpsAvx2 {
+  static V dot(V acc, V x, V w) noexcept {
+    return _mm256_add_epi32(acc, _mm256_madd_epi16(_mm256_maddubs_epi16(x, w), _mm256_set1_epi16(1)));
+  }
 };
 
 template struct Kernels<Avx2>;

@@ -31,6 +31,13 @@ struct OpsAvx512Bw : OpsDefaults<xsimd::avx512bw> {
   static void store_q(V v, std::uint8_t* dst, bool) noexcept {
     _mm_storeu_si128(reinterpret_cast<__m128i*>(dst), _mm512_cvtepi32_epi8(v));
   }
+  struct NonNegative;  // as OpsAvx2::NonNegative (kernels_avx2.cpp)
+};
+
+struct OpsAvx512Bw::NonNegative : OpsAvx512Bw {
+  static V dot(V acc, V x, V w) noexcept {
+    return _mm512_add_epi32(acc, _mm512_madd_epi16(_mm512_maddubs_epi16(x, w), _mm512_set1_epi16(1)));
+  }
 };
 
 template struct Kernels<xsimd::avx512bw>;

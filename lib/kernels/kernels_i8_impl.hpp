@@ -8,6 +8,8 @@
 //                               128 * sum(w) is subtracted after (inputs after a ReLU are stored
 //                               as they are)
 //   kAccumulators, kBatchRows, kBatchRegs  the register tiling, when the defaults do not fit
+//   NonNegative                 optional: an Ops (derived from this one) whose dot is exact for
+//                               inputs in [0, kInt8Max] only (after a ReLU), taken for such layers
 // Every float operation matches kernels/int8_rules.h exactly (a product, then a sum, no fused
 // multiply-add), so all paths give bit-identical results.
 #pragma once
@@ -15,6 +17,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <type_traits>
 
 #include <xsimd/xsimd.hpp>
 
@@ -267,8 +270,10 @@ constexpr int block_panels_of() noexcept {
 template <class Ops>
 const std::uint32_t KernelsI8<Ops>::block_panels = static_cast<std::uint32_t>(block_panels_of<Ops>());
 
+namespace {
+
 template <class Ops>
-void KernelsI8<Ops>::dense_single(const PackedDenseI8& layer, const float* in, float* out, std::uint8_t* q) {
+void dense_single_i8(const PackedDenseI8& layer, const float* in, float* out, std::uint8_t* q) noexcept {
   constexpr int PANEL_REGS = static_cast<int>(kPanel / Ops::L);
   constexpr int K = block_panels_of<Ops>() * PANEL_REGS;  // registers of a whole block
   constexpr int NB = Ops::kAccumulators / K > 0 ? Ops::kAccumulators / K : 1;
@@ -285,8 +290,8 @@ void KernelsI8<Ops>::dense_single(const PackedDenseI8& layer, const float* in, f
 }
 
 template <class Ops>
-void KernelsI8<Ops>::dense_batch(const PackedDenseI8& layer, const float* in, std::size_t in_stride, float* out,
-                                 std::size_t out_stride, std::size_t rows, std::uint8_t* q) {
+void dense_batch_i8(const PackedDenseI8& layer, const float* in, std::size_t in_stride, float* out,
+                    std::size_t out_stride, std::size_t rows, std::uint8_t* q) noexcept {
   constexpr int REGS = Ops::kBatchRegs;
   constexpr int PANEL_REGS = static_cast<int>(kPanel / Ops::L);
   static_assert((REGS * Ops::L) % kPanel == 0, "a batch tile must cover whole panels");
@@ -303,6 +308,37 @@ void KernelsI8<Ops>::dense_batch(const PackedDenseI8& layer, const float* in, st
       batch_columns_i8_any<Ops, REGS - PANEL_REGS>(static_cast<int>((width - c) / Ops::L), layer, b, c, q, q_stride,
                                                    out, out_stride, rows);
   }
+}
+
+// Ops::NonNegative where the path has one, else Ops.
+template <class Ops, class = void>
+struct NonNegativeOf {
+  using type = Ops;
+};
+template <class Ops>
+struct NonNegativeOf<Ops, std::void_t<typename Ops::NonNegative>> {
+  using type = typename Ops::NonNegative;
+};
+
+}  // namespace
+
+template <class Ops>
+void KernelsI8<Ops>::dense_single(const PackedDenseI8& layer, const float* in, float* out, std::uint8_t* q) {
+  using N = typename NonNegativeOf<Ops>::type;
+  if constexpr (!std::is_same_v<N, Ops>) {
+    if (layer.qmin >= 0) return dense_single_i8<N>(layer, in, out, q);
+  }
+  dense_single_i8<Ops>(layer, in, out, q);
+}
+
+template <class Ops>
+void KernelsI8<Ops>::dense_batch(const PackedDenseI8& layer, const float* in, std::size_t in_stride, float* out,
+                                 std::size_t out_stride, std::size_t rows, std::uint8_t* q) {
+  using N = typename NonNegativeOf<Ops>::type;
+  if constexpr (!std::is_same_v<N, Ops>) {
+    if (layer.qmin >= 0) return dense_batch_i8<N>(layer, in, in_stride, out, out_stride, rows, q);
+  }
+  dense_batch_i8<Ops>(layer, in, in_stride, out, out_stride, rows, q);
 }
 
 }  // namespace lmm::detail

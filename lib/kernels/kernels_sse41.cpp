@@ -21,6 +21,13 @@ struct OpsSse41 : OpsDefaults<xsimd::sse4_1> {
     const int bytes = _mm_cvtsi128_si32(_mm_packs_epi16(w16, w16));
     std::memcpy(dst, &bytes, 4);
   }
+  struct NonNegative;  // as OpsAvx2::NonNegative (kernels_avx2.cpp)
+};
+
+struct OpsSse41::NonNegative : OpsSse41 {
+  static V dot(V acc, V x, V w) noexcept {
+    return _mm_add_epi32(acc, _mm_madd_epi16(_mm_maddubs_epi16(x, w), _mm_set1_epi16(1)));
+  }
 };
 
 template struct Kernels<xsimd::sse4_1>;
