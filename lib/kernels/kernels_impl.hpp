@@ -96,8 +96,9 @@ inline void single_block(const float* block, const float* bias, const float* in,
   for (int k = 0; k < K; ++k) acc[k] = B::load_aligned(bias + k * W);
   if (idx != nullptr) {
     // No software prefetch of the rows to come, though they are known: one prefetch per line
-    // made AVX-512's single pose 17% slower on Zen 5 (a row is 16 lines), and no path faster
-    // (bench: experiment/float_layer/<path>/single/.../zeros_random against zeros_last).
+    // made AVX-512's single pose 17% slower on Zen 5 (a row is 16 lines), one per row 20%,
+    // and no path faster. The skipped rows still cost: bench's experiment/float_layer/<path>/
+    // single/.../zeros_random against zeros_last (the same rows read, all first).
     for (std::uint32_t c = 0; c < count; ++c) {
       const std::uint32_t i = idx[c];
       const B x(in[i]);
