@@ -120,14 +120,14 @@ def section(c: dict, limits, best_of, fmt) -> list:
         limit = arith if kind == "arith" else stream
         if not limit:
             continue
-        ns = v["ns_per_pose"]
+        ns, lo = v["ns_per_pose"], v.get("lo") or v["ns_per_pose"]
         if kind == "arith":
             value, met, want = limit / ns, limit / ns >= bound, f">= {100 * bound:.0f}% of the peak"
-            shown = f"{100 * value:.0f}% of the peak"
+            shown, best = f"{100 * value:.0f}% of the peak", f"{100 * limit / lo:.0f}%"
         else:
             value, met, want = ns / limit, ns / limit <= bound, f"<= {bound:.1f}x the stream"
-            shown = f"{value:.2f}x the stream"
-        rows.append(f"| {label} | {name} | {fmt(ns)} | {fmt(limit)} | {shown} | {want} | "
+            shown, best = f"{value:.2f}x the stream", f"{lo / limit:.2f}x"
+        rows.append(f"| {label} | {name} | {fmt(ns)} | {fmt(limit)} | {shown} | {best} | {want} | "
                     f"{'**met**' if met else 'missed'} |")
         if met:
             continue
@@ -148,9 +148,10 @@ def section(c: dict, limits, best_of, fmt) -> list:
              "Each target against the suite's own limits in this run: a batch against the arithmetic peak of its "
              "path's instructions (a float32 layer of an int8 network at the FMA peak, its int8 layers at the dot "
              "product's), a single pose against streaming the weights it reads at the measured read bandwidth of "
-             "a buffer that size (the limits' table below).\n",
-             "| target | case | ns per pose | limit (ns) | measured | target | |",
-             "|---|---|---:|---:|---:|---|---|"]
+             "a buffer that size (the limits' table below). Measured: the median repetition, which decides; best: "
+             "the fastest repetition (this shared VM moves a case by 10-25% within a run).\n",
+             "| target | case | ns per pose | limit (ns) | measured | best | target | |",
+             "|---|---|---:|---:|---:|---:|---|---|"]
     lines += rows
     if reasons:
         lines += ["", "What stops the ones missed, measured by the experiments of the same run "

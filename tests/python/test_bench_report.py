@@ -221,13 +221,14 @@ def test_kernel_targets_say_met_or_missed_against_the_runs_limits_and_what_stops
     assert headings[:2] == ["Headline", "Kernel targets"]
     rows = {cells[1]: cells for cells in table_rows(text, "## Kernel targets").values()}
     # float32 batch: 203,264 multiply-adds at the best FMA repetition (51 GMAC/s) = 3,986 ns against 4,800.
-    assert rows["lmm/avx2/batch/256"][3:7] == ["3,986", "83% of the peak", ">= 75% of the peak", "**met**"]
+    assert rows["lmm/avx2/batch/256"][3:8] == ["3,986", "83% of the peak", "85%", ">= 75% of the peak", "**met**"]
     # all-int8 batch: at the maddubs peak (105 GMAC/s) 1,936 ns against 3,000: 65%, missed.
-    assert rows["lmm_int8_all/avx2/batch/256"][3:7] == ["1,936", "65% of the peak", ">= 70% of the peak", "missed"]
+    assert rows["lmm_int8_all/avx2/batch/256"][3:8] == ["1,936", "65% of the peak", "66%", ">= 70% of the peak",
+                                                        "missed"]
     # The float32-first network without its int8 count is taken as all int8 (the suite's older results).
     assert rows["lmm_int8/avx2/batch/256"][3] == "1,936"
     # A single pose against its weight stream: 203,264 bytes at the 203,264-byte buffer's 155 GB/s.
-    assert rows["lmm_int8_all/avx2/single"][3:5] == ["1,311", "2.29x the stream"]
+    assert rows["lmm_int8_all/avx2/single"][3:6] == ["1,311", "2.29x the stream", "2.21x"]
     # float32 single: 4 bytes a multiply-add, at the 813,056-byte buffer's 177 GB/s: 4,594 ns against 7,000.
     assert rows["lmm/avx2/single"][3:5] == ["4,594", "1.52x the stream"]
     why = text.split("What stops the ones missed", 1)[1].split("###", 1)[0]
