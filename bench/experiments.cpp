@@ -104,8 +104,8 @@ void streams_case(benchmark::State& state, const float* buffer, std::size_t byte
   read_streams(buffer, floats, streams, 1);  // warm the caches
   for (auto _ : state) benchmark::DoNotOptimize(read_streams(buffer, floats, streams, kStreamPasses));
   const std::size_t read = floats / (streams * kStreamStepFloats) * streams * kStreamStepFloats * sizeof(float);
-  state.counters["bytes_per_second"] =
-      benchmark::Counter(double(state.iterations()) * double(kStreamPasses) * double(read), benchmark::Counter::kIsRate);
+  state.counters["bytes_per_second"] = benchmark::Counter(
+      double(state.iterations()) * double(kStreamPasses) * double(read), benchmark::Counter::kIsRate);
   state.counters["buffer_bytes"] = double(bytes);
   state.counters["streams"] = double(streams);
 }
@@ -136,7 +136,8 @@ void float_single(benchmark::State& state, const detail::KernelSet* set, const d
   const std::uint32_t read = zeros == Zeros::None ? layer->inputs : nonzero;  // rows of weights read
   const double bytes = double(read) * double(layer->outputs_padded) * sizeof(float);
   state.counters["weight_bytes"] = bytes;
-  state.counters["bytes_per_second"] = benchmark::Counter(double(state.iterations()) * bytes, benchmark::Counter::kIsRate);
+  state.counters["bytes_per_second"] =
+      benchmark::Counter(double(state.iterations()) * bytes, benchmark::Counter::kIsRate);
   state.counters["nonzero_inputs"] = double(read);
 }
 
@@ -192,8 +193,8 @@ void register_kernel_experiments(const std::vector<PathModel>& int8_models, cons
   if (widest > 0 && kernel_path_available(KernelPath::AVX512) && widest / sizeof(float) <= buffer_floats)
     for (std::size_t n : {std::size_t(1), std::size_t(2), std::size_t(4)})
       benchmark::RegisterBenchmark(
-          ("experiment/read_streams/" + std::to_string(widest) + "/" + std::to_string(n)).c_str(), streams_case,
-          buffer, widest, n);
+          ("experiment/read_streams/" + std::to_string(widest) + "/" + std::to_string(n)).c_str(), streams_case, buffer,
+          widest, n);
 #endif
 }
 

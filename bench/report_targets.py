@@ -63,15 +63,18 @@ def _int8_batch_reason(c: dict, name: str, peak: float | None, fmt) -> str | Non
 
 
 def _int8_single_reason(c: dict, name: str, fmt) -> str | None:
+    # The single-pose experiments run on the widest path only: the case's path, else that one.
+    single = [n for n in c if re.match(r"^experiment/int8_layer/[^/]+/single/\d+$", n)]
     path = name.split("/")[1]
-    layers = [n for n in c if re.match(rf"^experiment/int8_layer/{re.escape(path)}/single/\d+$", n)]
+    layers = [n for n in single if n.split("/")[2] == path] or single
     streams = {int(n.split("/")[-1]): n for n in c if n.startswith("experiment/read_streams/")}
     if not layers or 1 not in streams:
         return None
     big = max(layers, key=lambda n: _counter(c, n, "weight_bytes"))
     gbs = _counter(c, big, "bytes_per_second") / 1e9
-    text = (f"its largest layer alone (`{big}`, {fmt(_counter(c, big, 'weight_bytes'))} weight bytes) streams its "
-            f"weights at {gbs:.0f} GB/s; reading a buffer of that size as one run goes at "
+    other = "" if big.split("/")[2] == path else f"; {big.split('/')[2]}, the experiments' path"
+    text = (f"its largest layer alone (`{big}`, {fmt(_counter(c, big, 'weight_bytes'))} weight bytes{other}) "
+            f"streams its weights at {gbs:.0f} GB/s; reading a buffer of that size as one run goes at "
             f"{_counter(c, streams[1], 'bytes_per_second') / 1e9:.0f} GB/s")
     if max(streams) > 1:
         n = max(streams)
@@ -84,7 +87,9 @@ def _int8_single_reason(c: dict, name: str, fmt) -> str | None:
                  f"{100 * _counter(c, cut, 'weight_bytes') / _counter(c, big, 'weight_bytes'):.0f}% of its weights "
                  "(quantising the input, the epilogues and the passes' set-up cost the same at any input count)")
     same = name.replace("/single", "/single_same_frame")
-    if same in c:
+    if same not in c:  # registered on the widest path only, like the experiments
+        same = f"{name.split('/')[0]}/{big.split('/')[2]}/single_same_frame"
+    if same in c and same.split("/")[1] == path:
         text += (f"; the same pose of one frame every call (`{same}`, the database row in cache) takes "
                  f"{fmt(c[same]['ns_per_pose'])} ns: the random row's fetch is "
                  f"{fmt(c[name]['ns_per_pose'] - c[same]['ns_per_pose'])} ns of it")
