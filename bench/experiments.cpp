@@ -47,7 +47,7 @@ detail::PackedDenseI8 first_inputs(const detail::PackedDenseI8& layer, std::uint
   cut.inputs = cut.inputs_padded = inputs;
   cut.weights.assign(std::size_t(layer.outputs_padded) * inputs, 0);
   for (std::uint32_t b = 0; b < layer.block_count(); ++b)
-    std::memcpy(const_cast<std::int8_t*>(cut.block(b)), layer.block(b),
+    std::memcpy(cut.weights.data() + (cut.block(b) - cut.weights.data()), layer.block(b),
                 std::size_t(cut.groups()) * layer.block_width(b) * detail::kInt8Group);
   return cut;
 }

@@ -318,6 +318,8 @@ struct NonNegativeOf {
 template <class Ops>
 struct NonNegativeOf<Ops, std::void_t<typename Ops::NonNegative>> {
   using type = typename Ops::NonNegative;
+  // It streams the weights as packed for Ops.
+  static_assert(block_panels_of<type>() == block_panels_of<Ops>(), "NonNegative must keep its Ops' layout");
 };
 
 }  // namespace
