@@ -35,9 +35,8 @@ namespace {
 // Rows of the small batch: whole register tiles on every path (4 or 6 rows), each column
 // block's weights read twice or three times from L1.
 constexpr std::size_t kTileRows = 12;
-constexpr std::size_t kBatchRows = 256;     // the suite's crowd batch
-constexpr std::uint32_t kL1Inputs = 64;     // inputs of the L1 cut: 64 x 352 x 1 byte = 22 KB
-constexpr std::int64_t kStreamPasses = 64;  // passes per iteration of a read_streams case
+constexpr std::size_t kBatchRows = 256;  // the suite's crowd batch
+constexpr std::uint32_t kL1Inputs = 64;  // inputs of the L1 cut: 64 x 352 x 1 byte = 22 KB
 constexpr unsigned kSeed = 7;
 
 // `layer` on its first `inputs` inputs (a multiple of the group): every block keeps its first
@@ -99,6 +98,8 @@ void int8_batch(benchmark::State& state, const detail::KernelSet* set, const det
 }
 
 #if defined(__x86_64__)
+constexpr std::int64_t kStreamPasses = 64;  // passes per iteration of a read_streams case
+
 void streams_case(benchmark::State& state, const float* buffer, std::size_t bytes, std::size_t streams) {
   const std::size_t floats = bytes / sizeof(float);
   read_streams(buffer, floats, streams, 1);  // warm the caches
@@ -195,6 +196,10 @@ void register_kernel_experiments(const std::vector<PathModel>& int8_models, cons
       benchmark::RegisterBenchmark(
           ("experiment/read_streams/" + std::to_string(widest) + "/" + std::to_string(n)).c_str(), streams_case, buffer,
           widest, n);
+#else
+  (void)widest;  // read_streams is AVX-512 code
+  (void)buffer;
+  (void)buffer_floats;
 #endif
 }
 
