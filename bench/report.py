@@ -534,9 +534,9 @@ def legend(reps: int) -> list:
         "- **x raw lookup**: ns per pose / raw_lookup/random's (what decompressing costs over reading y).",
         "- **x reference loop's speed**: peer/holden_loop/single's ns per pose / this case's (above 1: faster).",
         "- **% of FMA limit**: (multiply-adds actually done / the measured FMA or int8 dot-product peak of the path's "
-        "instructions) / ns per pose.",
-        "- **% of weight-stream limit**: (weight bytes read / the measured read bandwidth for a buffer of that size) "
-        "/ ns per pose; single poses only.",
+        "instructions; an int8 network's float32 layers at the FMA peak) / ns per pose.",
+        "- **% of weight-stream limit**: (weight bytes read, 4 per float32 and 1 per int8 multiply-add / the measured "
+        "read bandwidth for a buffer of that size) / ns per pose; single poses only.",
     ]
 
 
