@@ -97,3 +97,5 @@ file(WRITE ${CMAKE_CURRENT_BINARY_DIR}/lmmConfig.cmake "include(\${CMAKE_CURRENT
 write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/lmmConfigVersion.cmake COMPATIBILITY SameMajorVersion)
 install(FILES ${CMAKE_CURRENT_BINARY_DIR}/lmmConfig.cmake ${CMAKE_CURRENT_BINARY_DIR}/lmmConfigVersion.cmake
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/lmm)
+# The licence travels with the package (share/doc/lmm/LICENSE).
+install(FILES ${PROJECT_SOURCE_DIR}/LICENSE DESTINATION ${CMAKE_INSTALL_DATADIR}/doc/lmm)

@@ -1,8 +1,11 @@
-# ctest driver: install lmm into WORK/prefix, configure and build the consumer against it, run it.
+# ctest driver: install lmm into WORK/prefix (with its licence), configure and build the consumer against it, run it.
 file(REMOVE_RECURSE ${WORK})
 execute_process(COMMAND ${CMAKE_COMMAND} --install ${BUILD} --prefix ${WORK}/prefix RESULT_VARIABLE r OUTPUT_QUIET)
 if(r)
   message(FATAL_ERROR "install failed")
+endif()
+if(NOT EXISTS ${WORK}/prefix/share/doc/lmm/LICENSE)
+  message(FATAL_ERROR "the install has no share/doc/lmm/LICENSE")
 endif()
 set(flags "")
 if(SANITIZE)  # a sanitized lmm needs a sanitized program around it
