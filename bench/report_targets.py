@@ -54,7 +54,7 @@ def _int8_batch_reason(c: dict, name: str, peak: float | None, fmt) -> str | Non
     cut = f"experiment/int8_layer/{path}/batch/{layers[-1].split('/')[4]}/inputs64/12"
     cut_text = (f"; on its first 64 inputs only (the weights in L1, 12 rows) the last layer reaches "
                 f"{100 * _counter(c, cut, 'macs_per_second') / peak:.0f}%" if cut in c else "")
-    rest = c[name]["ns_per_pose"] - total if "all" in name.split("/")[0] else None
+    rest = c[name]["ns_per_pose"] - total if name in c else None  # the all-int8 twin ran: its pose less its layers
     rest_text = (f"; the rest of the pose (input normalisation, staging the database rows, the result check) "
                  f"{fmt(rest)} ns" if rest is not None else "")
     return "the all-int8 network's layers alone (`experiment/int8_layer/...`): " + "; ".join(parts) + cut_text + \

@@ -253,3 +253,19 @@ def test_an_int8_network_with_a_float32_layer_is_bound_by_both_peaks():
     arith, stream = limits.pose("lmm_int8/avx2/batch/64", c["lmm_int8/avx2/batch/64"])
     f32 = MACS - INT8_MACS_FLOAT_FIRST
     assert arith == (f32 / 51e9 + INT8_MACS_FLOAT_FIRST / 105e9) * 1e9 and stream is None
+
+
+def test_kernel_targets_without_the_all_int8_twin_still_explain_from_the_experiments():
+    spec = importlib.util.spec_from_file_location("bench_report", REPORT)
+    report = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(report)
+    sys.path.insert(0, str(REPORT.parent))
+    import report_targets
+    bench = synthetic_bench()
+    bench["benchmarks"] = [b for b in bench["benchmarks"] if not b["name"].startswith("lmm_int8_all/")]
+    c = report.cases(bench)
+    lines = report_targets.section(c, report.Limits(c, report.limit_of_path(bench["context"])), report.best_of,
+                                   report.fmt)
+    why = "\n".join(lines)
+    assert "**int8 batch 256, float32-first-layer network, avx2 (maddubs)**" in why
+    assert "layer 1 (180,224 weight bytes) 2,200 ns per pose" in why and "the rest of the pose" not in why
