@@ -1,2 +1,4 @@
 """lmm_train: the learned-motion-matching trainer (BVH -> database -> networks -> .lmm)."""
-__version__ = "0.1.0"
+from .resources import version as _version
+
+__version__ = _version()

@@ -2,11 +2,17 @@
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import sys
 
 
-from . import argtypes
+from . import argtypes, resources
 from .errors import UserError
+
+# The third-party modules the trainer needs (pyproject.toml's dependencies), and matplotlib for the plots,
+# each with the Debian package that has it: a missing one is one line and exit status 2, never a traceback.
+REQUIRED = {"numpy": "python3-numpy", "torch": "python3-torch", "flatbuffers": "python3-flatbuffers"}
+DEBIAN = {**REQUIRED, "matplotlib": "python3-matplotlib"}
 
 
 def _cmd_random_model(args) -> int:
@@ -28,8 +34,27 @@ def _cmd_golden(args) -> int:
     return 0
 
 
+def version_line() -> str:
+    """--version: the trainer's version and the .lmm format versions it writes."""
+    from .lmmfile import FORMAT_VERSION, KEYS_FORMAT_VERSION
+    return (f"lmm_train {resources.version()} (writes .lmm format version {FORMAT_VERSION}; "
+            f"{KEYS_FORMAT_VERSION} with latent keys or pose corrections)")
+
+
+class _Version(argparse.Action):
+    """--version, its line built only when asked for (it reads lmmfile, which needs numpy)."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS, help=None):
+        super().__init__(option_strings=option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(version_line())
+        parser.exit()
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="lmm_train", description="learned motion matching trainer")
+    p.add_argument("--version", action=_Version, help="print the version and the .lmm format version, and exit")
     sub = p.add_subparsers(dest="verb", metavar="VERB")
     sub.required = True
 
@@ -40,9 +65,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="skeleton joints incl. the simulation bone (default 23)")
     r.add_argument("--z", type=argtypes.positive_int, default=32, help="latent size (default 32)")
     r.add_argument("--hidden", default="512", help="comma-separated hidden widths (default 512)")
-    r.add_argument("--frames", type=argtypes.count, default=0, help="random database frames (default none)")
+    r.add_argument("--frames", type=argtypes.count, default=0, help="random database frames (default 0: none)")
     r.add_argument("--with-y", action="store_true", help="also store random pose vectors y")
-    r.add_argument("--seed", type=int, default=0)
+    r.add_argument("--seed", type=int, default=0, help="seed of the weights and the frames (default 0)")
     r.set_defaults(func=_cmd_random_model)
 
     g = sub.add_parser("golden", help="write golden vectors for the C++ tests",
@@ -55,14 +80,42 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _missing(name: str) -> int:
+    how = "./run setup" if not resources.INSTALLED else f"pip install {name}"
+    print(f"lmm_train: error: the Python module '{name}' is missing: install Debian's {DEBIAN[name]} (or {how})",
+          file=sys.stderr)
+    return 2
+
+
+def _first_missing():
+    """The first of REQUIRED that cannot be imported, or None (looked up, not imported: torch takes a second)."""
+    for name in REQUIRED:
+        try:
+            if importlib.util.find_spec(name) is None:
+                return name
+        except (ImportError, ValueError):
+            return name
+    return None
+
+
 def main(argv=None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    """The command line (python -m lmm_train, ./run train, the lmm-train console script): its exit status."""
+    missing = _first_missing()
+    if missing:
+        return _missing(missing)
     try:
-        return args.func(args)
-    except UserError as e:
-        print(f"lmm_train {args.verb}: error: {e}", file=sys.stderr)
-        return 1
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        try:
+            return args.func(args)
+        except UserError as e:
+            print(f"lmm_train {args.verb}: error: {e}", file=sys.stderr)
+            return 1
+    except ModuleNotFoundError as e:
+        top = (e.name or "").partition(".")[0]
+        if top in DEBIAN:
+            return _missing(top)
+        raise
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130

@@ -512,14 +512,16 @@ def _add_fit(sub) -> None:
                        description="Train the Compressor and Decompressor on a database.")
     f.add_argument("database", help=".npz from 'database'")
     f.add_argument("--out", required=True, help="output folder (checkpoint.pt, loss.csv, loss.png, latent.npy)")
-    f.add_argument("--iterations", type=argtypes.positive_int, default=40000)
-    f.add_argument("--batch", type=argtypes.positive_int, default=32)
-    f.add_argument("--lr", type=argtypes.positive, default=1e-3)
-    f.add_argument("--weight-decay", type=argtypes.non_negative, default=1e-3)
-    f.add_argument("--lr-decay", type=argtypes.decay, default=0.99, help="multiply the lr by this every --decay-every")
+    f.add_argument("--iterations", type=argtypes.positive_int, default=40000,
+                   help="training iterations in all (default 40000)")
+    f.add_argument("--batch", type=argtypes.positive_int, default=32, help="windows per batch (default 32)")
+    f.add_argument("--lr", type=argtypes.positive, default=1e-3, help="AdamW learning rate (default 1e-3)")
+    f.add_argument("--weight-decay", type=argtypes.non_negative, default=1e-3, help="AdamW weight decay (default 1e-3)")
+    f.add_argument("--lr-decay", type=argtypes.decay, default=0.99,
+                   help="multiply the lr by this every --decay-every (default 0.99)")
     f.add_argument("--decay-every", type=argtypes.positive_int, default=1000,
                    help="iterations between lr decays (default 1000)")
-    f.add_argument("--latent", type=argtypes.positive_int, default=32)
+    f.add_argument("--latent", type=argtypes.positive_int, default=32, help="latent size (default 32)")
     f.add_argument("--compressor", default="512,512,512", help="hidden widths (default 512,512,512)")
     f.add_argument("--decompressor", default="512", help="hidden widths (default 512)")
     f.add_argument("--no-fk", action="store_true", help="turn off the forward-kinematics loss terms")
@@ -527,17 +529,19 @@ def _add_fit(sub) -> None:
                    help="weight of the contacts' loss (default 1.0; "
                    "the reference 2.0)")
     f.add_argument("--rotation-loss", default="xy", choices=["xy", "full"],
-                   help="character-space rotation loss on the two stored columns (default) or, as the reference, "
-                        "on whole 3x3 matrices")
+                   help="character-space rotation loss: xy (default) on the two stored columns, or full: as the "
+                        "reference, on whole 3x3 matrices")
     f.add_argument("--fk-root", default="predicted", choices=["predicted", "data"],
-                   help="forward kinematics of the loss from the predicted root motion (default) or, as the "
-                        "reference, from the data's")
+                   help="forward kinematics of the loss: predicted (default) from the predicted root motion, or "
+                        "data: as the reference, from the data's")
     f.add_argument("--output-norm", default="group", choices=["group", "dim"],
-                   help="decompressor output scale: one per kind of value, floored at 1e-3 (default), or, as "
-                        "the reference, one per value with none for constants (bone offsets come out exact)")
+                   help="decompressor output scale: group (default) one per kind of value, floored at 1e-3, or "
+                        "dim: as the reference, one per value with none for constants (bone offsets come out "
+                        "exact)")
     f.add_argument("--x-norm", default="matcher", choices=["matcher", "group"],
-                   help="the decompressor's input x normalised as the matcher does, per-segment std divided by "
-                        "the feature weights, as the reference (default), or by the per-segment std alone")
+                   help="the decompressor's input x normalised: matcher (default) as the matcher does, per-segment "
+                        "std divided by the feature weights, as the reference, or group: by the per-segment std "
+                        "alone")
     f.add_argument("--hard-fraction", type=argtypes.share, default=0.25,
                    help="share of each batch drawn in proportion to each window's squared worst joint error, "
                         "measured over the whole database every --hard-every iterations (default 0.25; 0: "
@@ -546,10 +550,11 @@ def _add_fit(sub) -> None:
                    help="iterations between error measurements (default 2000)")
     f.add_argument("--cross-clips", action="store_true",
                    help="let batch windows span two clips (the reference's sampling; default: inside one clip)")
-    f.add_argument("--seed", type=int, default=1234)
+    f.add_argument("--seed", type=int, default=1234, help="seed of the initial weights and the batches (default 1234)")
     f.add_argument("--threads", type=argtypes.positive_int, default=1,
                    help="torch threads (default 1: fastest at batch 32)")
-    f.add_argument("--checkpoint-every", type=argtypes.positive_int, default=5000)
+    f.add_argument("--checkpoint-every", type=argtypes.positive_int, default=5000,
+                   help="iterations between checkpoints (default 5000)")
     f.add_argument("--resume", help="checkpoint to continue from (up to --iterations in all)")
     f.add_argument("--no-plot", action="store_true", help="do not write loss.png")
     f.set_defaults(func=cmd_fit)
@@ -562,13 +567,15 @@ def _add_finetune(sub) -> None:
     q.add_argument("database", help=".npz from 'database'")
     q.add_argument("fit", help="the float fit's output folder (or its checkpoint.pt)")
     q.add_argument("--out", required=True, help="output folder")
-    q.add_argument("--iterations", type=argtypes.positive_int, default=10000)
+    q.add_argument("--iterations", type=argtypes.positive_int, default=10000, help="iterations (default 10000)")
     q.add_argument("--lr", type=argtypes.positive, default=3e-5,
                    help="learning rate (default 3e-5: measured better than 1e-4 from a trained fit)")
     q.add_argument("--calibration", type=argtypes.percentile, default=99.99,
-                   help="activation scale: this percentile of |input|")
-    q.add_argument("--x-dtype", default="f32", choices=["f32", "f16", "i8"], help="train against x stored so")
-    q.add_argument("--z-dtype", default="f32", choices=["f32", "f16", "i8", "i4"], help="train against z stored so")
+                   help="activation scale: this percentile of |input| (default 99.99)")
+    q.add_argument("--x-dtype", default="f32", choices=["f32", "f16", "i8"],
+                   help="train against x stored so (default f32)")
+    q.add_argument("--z-dtype", default="f32", choices=["f32", "f16", "i8", "i4"],
+                   help="train against z stored so (default f32)")
     q.add_argument("--all-int8", action="store_true", help=ALL_INT8_HELP)
     q.set_defaults(func=cmd_finetune)
 
@@ -587,8 +594,9 @@ def _add_finetune_keys(sub) -> None:
     q.add_argument("--bits", type=argtypes.positive_int, default=128,
                    help=f"bits per key, spread over the latent's dimensions by importance (0 to {keys.MAX_BITS} "
                         "each)")
-    q.add_argument("--interpolation", default="linear", choices=list(keys.INTERPOLATIONS))
-    q.add_argument("--iterations", type=argtypes.positive_int, default=10000)
+    q.add_argument("--interpolation", default="linear", choices=list(keys.INTERPOLATIONS),
+                   help="between keys, as the runtime does")
+    q.add_argument("--iterations", type=argtypes.positive_int, default=10000, help="iterations")
     q.add_argument("--lr", type=argtypes.positive, default=3e-5,
                    help="AdamW learning rate (from a demo fit, 1e-4 raised the mean error by 0.06 cm; 3e-5 lowered "
                         "it by 0.02 cm on ACL's takes)")
@@ -657,11 +665,12 @@ def _add_export(sub) -> None:
                         "that stays under 1.5 cm on the demo data (27.7x, 0.96 cm; "
                         "see bench/results/rate_distortion.md)")
     e.add_argument("--calibration", type=argtypes.percentile, default=99.99,
-                   help="PTQ activation scale: this percentile of |input|")
+                   help="PTQ activation scale: this percentile of |input| (default 99.99)")
     e.add_argument("--all-int8", action="store_true", help=ALL_INT8_HELP)
     e.add_argument("--x-dtype", choices=["f32", "f16", "i8"],
                    help="storage of x in the database (default: what a finetune fit trained against, else f32)")
-    e.add_argument("--z-dtype", default="f32", choices=["f32", "f16", "i8", "i4"], help="storage of z in the database")
+    e.add_argument("--z-dtype", default="f32", choices=["f32", "f16", "i8", "i4"],
+                   help="storage of z in the database (default f32)")
     e.add_argument("--key-stride", type=argtypes.positive_int,
                    help="store z at key frames this far apart, interpolated between (default: a finetune-keys fit's "
                         "stride; a plain fit: every frame, as --z-dtype)")
@@ -695,7 +704,7 @@ def _add_quantise(sub) -> None:
     k.add_argument("model")
     k.add_argument("out")
     k.add_argument("--calibration", type=argtypes.percentile, default=99.99,
-                   help="activation scale: this percentile of |input|")
+                   help="activation scale: this percentile of |input| (default 99.99)")
     k.add_argument("--all-int8", action="store_true", help=ALL_INT8_HELP)
     k.set_defaults(func=cmd_quantise)
 

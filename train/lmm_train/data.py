@@ -1,14 +1,16 @@
 """Where the motion capture lives: --data DIR, else $LMM_DATA, else ../shared/mocap beside the
-checkout. A clear error when LaFAN1 is missing says where to get it."""
+checkout (an installed trainer, with no checkout: the working folder). A clear error when LaFAN1 is
+missing says where to get it."""
 from __future__ import annotations
 
 import os
 from pathlib import Path
 
+from . import resources
 from .errors import UserError
 
-REPO = Path(__file__).resolve().parents[2]
-DEFAULT = REPO.parent / "shared" / "mocap"
+REPO = resources.TREE   # None when installed
+DEFAULT = REPO.parent / "shared" / "mocap" if REPO is not None else Path(".")
 LAFAN1_URL = "https://github.com/ubisoft/ubisoft-laforge-animation-dataset"
 
 # The demo's locomotion takes (the reference trains on walk4/obstacles/multipleActions).

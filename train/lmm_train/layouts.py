@@ -9,13 +9,13 @@ from __future__ import annotations
 
 import functools
 import json
-from pathlib import Path
 
 import numpy as np
 
+from . import resources
 from .lmmfile import Layout
 
-TABLE = Path(__file__).resolve().parents[2] / "schemas" / "layouts.json"
+TABLE = resources.layouts_table()
 ROTATION = "local_rotation_xform_xy"   # the first two columns of each rotation matrix, row-major 3x2
 ROTATION_SHAPE = (3, 2)
 

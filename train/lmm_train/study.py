@@ -303,7 +303,7 @@ def add_verb(sub) -> None:
                         f"{SCHEDULES['default'][0]})")
     s.add_argument("--iterations", type=argtypes.count, default=0, help="a custom schedule instead (tests)")
     s.add_argument("--decay-every", type=argtypes.count, default=0, help="with --iterations: lr decay interval "
-                   "(default iterations / 200)")
+                   "(0: iterations / 200)")
     s.add_argument("--width", type=argtypes.positive_int, default=WIDTH,
                    help="hidden width of the networks (tests: tiny); the "
                    "narrower decompressors are a half and a quarter of it")
