@@ -1,19 +1,31 @@
-cmake_minimum_required(VERSION 3.25)
-project(lmm VERSION 0.1.0 DESCRIPTION "Learned motion matching runtime" LANGUAGES CXX)
+# 3.22: Ubuntu 22.04's. What lmm uses of newer CMake: PROJECT_IS_TOP_LEVEL (3.21), string(JSON) (3.19).
+cmake_minimum_required(VERSION 3.22)
+# The release version lives in VERSION (the trainer reads the same file).
+file(STRINGS ${CMAKE_CURRENT_SOURCE_DIR}/VERSION LMM_VERSION_STRING LIMIT_COUNT 1)
+project(lmm VERSION ${LMM_VERSION_STRING} DESCRIPTION "Learned motion matching runtime" LANGUAGES CXX)
 
-set(CMAKE_CXX_STANDARD 17)
-set(CMAKE_CXX_STANDARD_REQUIRED ON)
-set(CMAKE_CXX_EXTENSIONS OFF)
-set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
-if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
-  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+# Used from another project (add_subdirectory, FetchContent), lmm leaves its build type, flags
+# and warnings alone: the defaults below apply only when lmm is the top-level project, and the
+# targets ask for C++17 with target_compile_features.
+if(PROJECT_IS_TOP_LEVEL)
+  set(CMAKE_CXX_STANDARD 17)
+  set(CMAKE_CXX_STANDARD_REQUIRED ON)
+  set(CMAKE_CXX_EXTENSIONS OFF)
+  set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+  if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+    set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+  endif()
 endif()
 
 option(LMM_BUILD_TESTS "Build the GoogleTest suite" ${PROJECT_IS_TOP_LEVEL})
 option(LMM_BUILD_BENCH "Build the Google Benchmark suite" ${PROJECT_IS_TOP_LEVEL})
 option(LMM_BUILD_TOOLS "Build the lmm command-line tool" ${PROJECT_IS_TOP_LEVEL})
 option(LMM_BUILD_TRAINER "Generate the trainer's FlatBuffers Python module" ${PROJECT_IS_TOP_LEVEL})
-option(LMM_WERROR "Treat compiler warnings as errors" ON)
+option(LMM_WERROR "Treat compiler warnings as errors (lmm's own targets only)" ${PROJECT_IS_TOP_LEVEL})
+if(PROJECT_IS_TOP_LEVEL)  # a parent project's BUILD_SHARED_LIBS is its own to set
+  option(BUILD_SHARED_LIBS "Build lmm as a shared library" OFF)
+endif()
+option(LMM_NO_EXCEPTIONS "Build the library with -fno-exceptions -fno-rtti" OFF)
 set(LMM_SIMD "AUTO" CACHE STRING "SIMD kernels to compile: AUTO (every instruction set of the target) or NONE (scalar only)")
 set_property(CACHE LMM_SIMD PROPERTY STRINGS AUTO NONE)
 set(LMM_SANITIZE "" CACHE STRING "Sanitizers to build with, e.g. address,undefined")
@@ -34,10 +46,20 @@ endif()
 
 function(lmm_warnings target)
   if(CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
-    target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor
-                                             -Wold-style-cast -Wcast-align)
+    target_compile_options(${target} PRIVATE $<$<COMPILE_LANGUAGE:CXX>:-Wall -Wextra -Wpedantic -Wshadow
+                                             -Wnon-virtual-dtor -Wold-style-cast -Wcast-align>)
     if(LMM_WERROR)
-      target_compile_options(${target} PRIVATE -Werror)
+      target_compile_options(${target} PRIVATE $<$<COMPILE_LANGUAGE:CXX>:-Werror>)
+    endif()
+  endif()
+endfunction()
+
+# The C API's tests and header checks are C.
+function(lmm_c_warnings target)
+  if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
+    target_compile_options(${target} PRIVATE $<$<COMPILE_LANGUAGE:C>:-Wall -Wextra -Wpedantic -Wshadow -Wstrict-prototypes>)
+    if(LMM_WERROR)
+      target_compile_options(${target} PRIVATE $<$<COMPILE_LANGUAGE:C>:-Werror>)
     endif()
   endif()
 endfunction()
@@ -50,6 +72,7 @@ if(LMM_BUILD_TRAINER)
   add_subdirectory(train)
 endif()
 if(LMM_BUILD_TESTS)
+  enable_language(C)
   enable_testing()
   add_subdirectory(tests)
 endif()

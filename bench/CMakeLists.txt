@@ -1,7 +1,7 @@
 # The matching search's benchmark (a plain program: no Google Benchmark needed), with nanoflann's
 # KD-tree as its peer when the build machine has it (libnanoflann-dev; header-only).
 add_executable(lmm_bench_search search_bench.cpp search_nanoflann.cpp)
-target_link_libraries(lmm_bench_search PRIVATE lmm::lmm)
+target_link_libraries(lmm_bench_search PRIVATE lmm::internal)
 lmm_warnings(lmm_bench_search)
 find_package(nanoflann CONFIG QUIET)
 set(LMM_SEARCH_PEER_FLAGS -O3)
@@ -28,7 +28,7 @@ find_package(Eigen3 CONFIG QUIET)
 add_executable(lmm_bench bench_main.cpp experiments.cpp peers.cpp limits_x86.cpp)
 # The suite reads a model's insides through the library's internal lib/format/inspect.h only.
 target_include_directories(lmm_bench PRIVATE ${PROJECT_SOURCE_DIR}/lib)
-target_link_libraries(lmm_bench PRIVATE lmm::lmm benchmark::benchmark)
+target_link_libraries(lmm_bench PRIVATE lmm::internal benchmark::benchmark)
 lmm_warnings(lmm_bench)
 # The peers get their best chance: -O3 and every instruction set of the build machine.
 # GCC 12 warns about _mm512_undefined_* in its own AVX-512 headers (a known false positive).
@@ -54,15 +54,15 @@ configure_file(bench_config.h.in ${CMAKE_CURRENT_BINARY_DIR}/bench_config.h @ONL
 target_include_directories(lmm_bench PRIVATE ${CMAKE_CURRENT_BINARY_DIR})
 
 add_executable(lmm_memory memory.cpp)
-target_link_libraries(lmm_memory PRIVATE lmm::lmm lmm_measure)
+target_link_libraries(lmm_memory PRIVATE lmm::internal lmm_measure)
 lmm_warnings(lmm_memory)
 
 add_executable(lmm_characters characters.cpp)
-target_link_libraries(lmm_characters PRIVATE lmm::lmm lmm_measure)
+target_link_libraries(lmm_characters PRIVATE lmm::internal lmm_measure)
 lmm_warnings(lmm_characters)
 
 # Many models in one run: the study's rows (train/lmm_train/study.py).
 add_executable(lmm_bench_models models_bench.cpp)
 target_include_directories(lmm_bench_models PRIVATE ${PROJECT_SOURCE_DIR}/lib ${CMAKE_CURRENT_BINARY_DIR})
-target_link_libraries(lmm_bench_models PRIVATE lmm::lmm benchmark::benchmark)
+target_link_libraries(lmm_bench_models PRIVATE lmm::internal benchmark::benchmark)
 lmm_warnings(lmm_bench_models)

@@ -8,6 +8,7 @@
 #include "format/model_access.h"
 #include "kernels/int8_rules.h"
 #include "network.h"
+#include "util/bits.h"
 #include "util/half.h"
 
 namespace lmm {
@@ -45,7 +46,6 @@ void read_row(const detail::TensorView& t, std::uint32_t frame, float* dst) noex
 // Asks the cache for row `frame` of `t`: a batch's frames are random rows of a large database,
 // and fetched a few rows ahead their misses overlap instead of stalling one by one.
 void prefetch_row(const detail::TensorView& t, std::uint32_t frame) noexcept {
-#if defined(__GNUC__)
   if (!t.present() || t.cols == 0) return;
   std::size_t bytes = t.cols;
   switch (t.dtype) {
@@ -55,12 +55,8 @@ void prefetch_row(const detail::TensorView& t, std::uint32_t frame) noexcept {
     case DType::I4: bytes = (t.cols + 1) / 2; break;
   }
   const char* row = static_cast<const char*>(t.data) + std::size_t(frame) * bytes;
-  for (std::size_t o = 0; o < bytes; o += 64) __builtin_prefetch(row + o);
-  __builtin_prefetch(row + bytes - 1);
-#else
-  (void)t;
-  (void)frame;
-#endif
+  for (std::size_t o = 0; o < bytes; o += 64) detail::prefetch_read(row + o);
+  detail::prefetch_read(row + bytes - 1);
 }
 
 // How many frames ahead decompress_frames fetches (about the misses a core keeps in flight).
@@ -99,6 +95,7 @@ Status decompress(const Model& model, Span<const float> x, Span<const float> z, 
 
 Status decompress_batch(const Model& model, std::size_t rows, Span<const float> x, Span<const float> z,
                         Workspace& workspace, Span<float> y) {
+  if (Status loaded = detail::ModelAccess::check_loaded(model, "decompress_batch"); !loaded) return loaded;
   const detail::WorkspaceAccess ws(workspace);
   const Model::Impl& m = detail::ModelAccess::impl(model);
   auto net = detail::runnable_network(model, NetworkRole::Decompressor);
@@ -128,6 +125,7 @@ Status decompress_frame(const Model& model, std::uint32_t frame, Workspace& ws, 
 }
 
 Status decompress_frames(const Model& model, Span<const std::uint32_t> frames, Workspace& workspace, Span<float> y) {
+  if (Status loaded = detail::ModelAccess::check_loaded(model, "decompress_frames"); !loaded) return loaded;
   const detail::WorkspaceAccess ws(workspace);
   const Model::Impl& m = detail::ModelAccess::impl(model);
   auto net = detail::runnable_network(model, NetworkRole::Decompressor);
@@ -160,6 +158,7 @@ Status decompress_frames(const Model& model, Span<const std::uint32_t> frames, W
 
 Status evaluate_network(const Model& model, NetworkRole role, Span<const float> input, Workspace& workspace,
                         Span<float> output) {
+  if (Status loaded = detail::ModelAccess::check_loaded(model, "evaluate_network"); !loaded) return loaded;
   const detail::WorkspaceAccess ws(workspace);
   const Model::Impl& m = detail::ModelAccess::impl(model);
   auto net = detail::runnable_network(model, role);
@@ -178,6 +177,7 @@ Status evaluate_network(const Model& model, NetworkRole role, Span<const float> 
 }
 
 Status database_features(const Model& model, std::uint32_t frame, Span<float> x) {
+  if (Status loaded = detail::ModelAccess::check_loaded(model, "database_features"); !loaded) return loaded;
   const Model::Impl& m = detail::ModelAccess::impl(model);
   Status st;
   if (!(st = need_database(m, m.db_x, "features x"))) return st;
@@ -188,6 +188,7 @@ Status database_features(const Model& model, std::uint32_t frame, Span<float> x)
 }
 
 Status database_latent(const Model& model, std::uint32_t frame, Span<float> z) {
+  if (Status loaded = detail::ModelAccess::check_loaded(model, "database_latent"); !loaded) return loaded;
   const Model::Impl& m = detail::ModelAccess::impl(model);
   Status st;
   if (!(st = need_latents(m))) return st;
@@ -198,6 +199,7 @@ Status database_latent(const Model& model, std::uint32_t frame, Span<float> z) {
 }
 
 Status lookup_raw_frame(const Model& raw, std::uint32_t frame, Span<float> y) {
+  if (Status loaded = detail::ModelAccess::check_loaded(raw, "lookup_raw_frame"); !loaded) return loaded;
   const Model::Impl& m = detail::ModelAccess::impl(raw);
   Status st;
   if (!(st = need_database(m, m.db_y, "pose vectors y (is this a raw.lmm file?)"))) return st;

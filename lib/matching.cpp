@@ -16,6 +16,7 @@ Status step(const Model& model, Span<const float> x, Span<const float> z, Worksp
 
 Status step_batch(const Model& model, std::size_t rows, Span<const float> x, Span<const float> z, Workspace& workspace,
                   Span<float> x_next, Span<float> z_next) {
+  if (Status loaded = detail::ModelAccess::check_loaded(model, "step"); !loaded) return loaded;
   const detail::WorkspaceAccess ws(workspace);
   const Model::Impl& m = detail::ModelAccess::impl(model);
   auto net = detail::runnable_network(model, NetworkRole::Stepper);
@@ -57,6 +58,7 @@ Status project(const Model& model, Span<const float> query, Workspace& ws, Span<
 
 Status project_batch(const Model& model, std::size_t rows, Span<const float> query, Workspace& workspace,
                      Span<float> x_out, Span<float> z_out) {
+  if (Status loaded = detail::ModelAccess::check_loaded(model, "project"); !loaded) return loaded;
   const detail::WorkspaceAccess ws(workspace);
   const Model::Impl& m = detail::ModelAccess::impl(model);
   auto net = detail::runnable_network(model, NetworkRole::Projector);

@@ -12,7 +12,7 @@
 
 namespace lmm {
 
-void Workspace::Free::operator()(void* p) const noexcept { std::free(p); }
+void Workspace::Free::operator()(void* p) const noexcept { detail::aligned_free(p); }
 
 // Sized for the widest layer and the widest input of every network of the model.
 Workspace::Workspace(const Model& model, std::size_t max_batch) noexcept {
@@ -31,8 +31,7 @@ Workspace::Workspace(const Model& model, std::size_t max_batch) noexcept {
   const std::size_t fixed = width * sizeof(std::uint32_t) + 4 * detail::kAlignment;
   if (max_batch > (std::numeric_limits<std::size_t>::max() - fixed - detail::kAlignment) / per_row) return;
   const std::size_t bytes = max_batch * per_row + fixed;
-  void* memory = std::aligned_alloc(detail::kAlignment,
-                                    (bytes + detail::kAlignment - 1) / detail::kAlignment * detail::kAlignment);
+  void* memory = detail::aligned_allocate(bytes);
   if (!memory) return;
   std::memset(memory, 0, bytes);
   memory_.reset(memory);
@@ -89,6 +88,7 @@ Status check_workspace(Workspace& workspace, const PackedNetwork& net) {
 }
 
 Result<const PackedNetwork*> runnable_network(const Model& model, NetworkRole role) {
+  if (Status loaded = detail::ModelAccess::check_loaded(model, "the network call"); !loaded) return loaded;
   const Model::Impl& m = ModelAccess::impl(model);
   if (!m.network_by_role[static_cast<int>(role)])
     return Status(ErrorCode::MissingData, m.name + ": has no " + network_role_name(role));

@@ -7,12 +7,14 @@
 
 #include "commands.h"
 #include "lmm/kernel_path.h"
+#include "lmm/model.h"
+#include "lmm/version.h"
 
 namespace {
 
 void usage(std::FILE* out) {
   std::fprintf(out,
-               "usage: lmm COMMAND [ARGS]\n"
+               "usage: lmm COMMAND [ARGS]   (lmm --version: the library and format versions)\n"
                "\n"
                "commands:\n"
                "  info FILE [--json]        networks, layers, dtypes, bytes, database, kernel path\n"
@@ -40,6 +42,12 @@ int main(int argc, char** argv) {
   std::vector<std::string> args(argv + 2, argv + argc);
   if (command == "--help" || command == "-h" || command == "help") {
     usage(stdout);
+    return 0;
+  }
+  if (command == "--version" || command == "version") {
+    // The library's version and the newest model format it reads: two numbers that move
+    // separately (lmm/version.h).
+    std::printf("lmm %s (reads .lmm format versions up to %u)\n", lmm::version_string(), unsigned(lmm::kFormatVersion));
     return 0;
   }
   if (command == "info") return lmm::tools::command_info(args);

@@ -282,9 +282,12 @@ struct Frame {
   float pose_distance = -1.0f, pose_distance_max = -1.0f;  // cm, with --beside
 };
 
+// Not M_PI: POSIX's, which strict C++17 on MinGW (and MSVC without _USE_MATH_DEFINES) lacks.
+constexpr double kPi = 3.14159265358979323846;
+
 float wrap_angle(float a) {
-  while (a > float(M_PI)) a -= float(2 * M_PI);
-  while (a < -float(M_PI)) a += float(2 * M_PI);
+  while (a > float(kPi)) a -= float(2 * kPi);
+  while (a < -float(kPi)) a += float(2 * kPi);
   return a;
 }
 

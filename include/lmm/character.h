@@ -14,6 +14,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <vector>
+#include "lmm/export.h"
 
 #include "lmm/controller.h"
 #include "lmm/inertialize.h"
@@ -29,11 +30,11 @@ namespace lmm {
 enum class CharacterMode { Basic, Learned };
 
 // "basic", "learned".
-const char* character_mode_name(CharacterMode mode) noexcept;
+LMM_API const char* character_mode_name(CharacterMode mode) noexcept;
 
 // Whether `model` holds what `mode` needs (basic: database x and y; learned: decompressor,
 // stepper and projector); MissingData saying what is missing otherwise.
-Status check_character_model(const Model& model, CharacterMode mode);
+LMM_API Status check_character_model(const Model& model, CharacterMode mode);
 
 struct CharacterSettings {
   CharacterMode mode = CharacterMode::Basic;
@@ -67,7 +68,7 @@ struct TickStats {
 
 // Caller-owned scratch for ticking up to `max_characters` learned characters of one model at
 // once with batched network calls (basic characters need only its size check). One per thread.
-class TickScratch {
+class LMM_API TickScratch {
  public:
   TickScratch() = default;
   TickScratch(const Model& model, std::size_t max_characters);
@@ -83,7 +84,7 @@ class TickScratch {
   std::vector<std::uint32_t> rows_;
 };
 
-class Character {
+class LMM_API Character {
  public:
   // A character standing at `position` (world, y up) facing `heading` radians about +y (0: +z),
   // playing database frame 0 (basic) or the projection of its standing query (learned). The
@@ -135,6 +136,7 @@ class Character {
 // characters share one projector call (those that project this tick), one decompressor call and
 // one stepper call. InvalidArgument when the spans differ in size, the characters mix models or
 // modes, or the scratch is for another model or fewer characters.
-Status tick_characters(Span<Character* const> characters, Span<const PadInput> pads, float dt, TickScratch& scratch);
+LMM_API Status tick_characters(Span<Character* const> characters, Span<const PadInput> pads, float dt,
+                               TickScratch& scratch);
 
 }  // namespace lmm

@@ -7,6 +7,7 @@
 #pragma once
 
 #include <cstddef>
+#include "lmm/export.h"
 
 #include "lmm/model.h"
 #include "lmm/pose.h"
@@ -64,25 +65,27 @@ struct Trajectory {
 
 // The velocity and facing `pad` asks for, given the simulated root's state now (its facing
 // scales the speeds and is kept when the stick is still).
-Desire desired(const PadInput& pad, const SimulationState& now, const ControllerSettings& settings) noexcept;
+LMM_API Desire desired(const PadInput& pad, const SimulationState& now, const ControllerSettings& settings) noexcept;
 
 // Moves the simulated root on by `dt` seconds toward `desire`.
-void simulate(SimulationState& state, const Desire& desire, const ControllerSettings& settings, float dt) noexcept;
+LMM_API void simulate(SimulationState& state, const Desire& desire, const ControllerSettings& settings,
+                      float dt) noexcept;
 
 // Where the simulated root will be kTrajectoryFrames ahead if the desire stays as it is.
-Trajectory predict(const SimulationState& state, const Desire& desire, const ControllerSettings& settings) noexcept;
+LMM_API Trajectory predict(const SimulationState& state, const Desire& desire,
+                           const ControllerSettings& settings) noexcept;
 
 // The query x^: `current` (the features of the frame playing now, feature_size values) with its
 // trajectory_position and trajectory_direction segments replaced by `trajectory` as seen from
 // the character's root (root_position, root_rotation: the character's world transform).
 // InvalidArgument for spans of the wrong size or a model whose x layout lacks those segments.
-Status build_query(const Model& model, Span<const float> current, const Trajectory& trajectory,
-                   const Vec3& root_position, const Quat& root_rotation, Span<float> query);
+LMM_API Status build_query(const Model& model, Span<const float> current, const Trajectory& trajectory,
+                           const Vec3& root_position, const Quat& root_rotation, Span<float> query);
 
 // A critically damped spring of half-life `halflife` (s) moving x (velocity v) toward zero for
 // `dt` seconds, exactly: how an inertialization offset decays. SpringDecay computes the
 // exponential once for any number of values.
-class SpringDecay {
+class LMM_API SpringDecay {
  public:
   SpringDecay(float halflife, float dt) noexcept;
   void operator()(Vec3& x, Vec3& v) const noexcept;
@@ -90,9 +93,9 @@ class SpringDecay {
  private:
   float y_ = 0.0f, e_ = 1.0f, dt_ = 0.0f;
 };
-void spring_decay(Vec3& x, Vec3& v, float halflife, float dt) noexcept;
+LMM_API void spring_decay(Vec3& x, Vec3& v, float halflife, float dt) noexcept;
 
 // The facing of a rotation: the angle (radians, about +y, 0 = facing +z) of its forward axis.
-float heading(const Quat& rotation) noexcept;
+LMM_API float heading(const Quat& rotation) noexcept;
 
 }  // namespace lmm

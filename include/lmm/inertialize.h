@@ -8,13 +8,14 @@
 
 #include <cstddef>
 #include <vector>
+#include "lmm/export.h"
 
 #include "lmm/pose.h"
 #include "lmm/status.h"
 
 namespace lmm {
 
-class Inertializer {
+class LMM_API Inertializer {
  public:
   Inertializer() = default;
   explicit Inertializer(std::size_t joints);

@@ -4,6 +4,7 @@
 
 #include <string_view>
 #include <vector>
+#include "lmm/export.h"
 
 namespace lmm {
 
@@ -25,16 +26,16 @@ enum class KernelPath : int {
 
 // The path's lower-case name: "scalar", "sse2", "sse4.1", "avx2", ..., or "auto"; "unknown" for a
 // value that is no path.
-const char* kernel_path_name(KernelPath path) noexcept;
+LMM_API const char* kernel_path_name(KernelPath path) noexcept;
 // Accepts the names kernel_path_name gives, case-insensitive and with or without their dots
 // ("sse41"); false when the name is unknown.
-bool parse_kernel_path(std::string_view name, KernelPath* out) noexcept;
+LMM_API bool parse_kernel_path(std::string_view name, KernelPath* out) noexcept;
 
 // Compiled into this build and runnable on this CPU, best last. Always contains Scalar.
-std::vector<KernelPath> available_kernel_paths();
+LMM_API std::vector<KernelPath> available_kernel_paths();
 // Whether `path` is compiled into this build and runs on this CPU (false for Auto).
-bool kernel_path_available(KernelPath path) noexcept;
+LMM_API bool kernel_path_available(KernelPath path) noexcept;
 // The best available path, or LMM_ARCH when it is set to an available path.
-KernelPath default_kernel_path() noexcept;
+LMM_API KernelPath default_kernel_path() noexcept;
 
 }  // namespace lmm

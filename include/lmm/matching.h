@@ -7,6 +7,7 @@
 #pragma once
 
 #include <cstddef>
+#include "lmm/export.h"
 
 #include "lmm/model.h"
 #include "lmm/span.h"
@@ -19,24 +20,25 @@ namespace lmm {
 // x_next = x + dx and z_next = z + dz (the network gives the per-frame delta). x_next may be x
 // and z_next may be z (stepping in place). NaN or infinite values in x or z are refused with
 // InvalidArgument; a model without a stepper gives MissingData.
-Status step(const Model& model, Span<const float> x, Span<const float> z, Workspace& ws, Span<float> x_next,
-            Span<float> z_next);
+LMM_API Status step(const Model& model, Span<const float> x, Span<const float> z, Workspace& ws, Span<float> x_next,
+                    Span<float> z_next);
 
 // `rows` characters at once: x and x_next are rows x feature_size, z and z_next rows x
 // latent_size, all row-major. As in step, x_next may be x and z_next may be z (other overlaps
 // of inputs and outputs are not supported).
-Status step_batch(const Model& model, std::size_t rows, Span<const float> x, Span<const float> z, Workspace& ws,
-                  Span<float> x_next, Span<float> z_next);
+LMM_API Status step_batch(const Model& model, std::size_t rows, Span<const float> x, Span<const float> z, Workspace& ws,
+                          Span<float> x_next, Span<float> z_next);
 
 // (x_out (feature_size), z_out (latent_size)) = Projector(query (feature_size)): the features
 // and latent of the database frame nearest the query, as the network learned them. x_out may be
 // query. NaN or infinite values in the query are refused with InvalidArgument; a model without
 // a projector gives MissingData.
-Status project(const Model& model, Span<const float> query, Workspace& ws, Span<float> x_out, Span<float> z_out);
+LMM_API Status project(const Model& model, Span<const float> query, Workspace& ws, Span<float> x_out,
+                       Span<float> z_out);
 
 // `rows` queries at once: query and x_out are rows x feature_size, z_out rows x latent_size, all
 // row-major. As in project, x_out may be query (other overlaps are not supported).
-Status project_batch(const Model& model, std::size_t rows, Span<const float> query, Workspace& ws, Span<float> x_out,
-                     Span<float> z_out);
+LMM_API Status project_batch(const Model& model, std::size_t rows, Span<const float> query, Workspace& ws,
+                             Span<float> x_out, Span<float> z_out);
 
 }  // namespace lmm

@@ -8,6 +8,7 @@
 #include <string>
 #include <string_view>
 #include <vector>
+#include "lmm/export.h"
 
 #include "lmm/kernel_path.h"
 #include "lmm/span.h"
@@ -24,7 +25,7 @@ constexpr std::uint32_t kFormatVersion = 2;
 enum class DType { F32, F16, I8, I4 };
 
 // "float32", "float16", "int8", "int4".
-const char* dtype_name(DType dtype) noexcept;
+LMM_API const char* dtype_name(DType dtype) noexcept;
 
 namespace detail {
 struct ModelAccess;  // the library's way in (lib/format/model_access.h)
@@ -36,7 +37,7 @@ struct Segment {
   std::uint32_t size = 0;
 };
 
-struct Layout {
+struct LMM_API Layout {
   std::uint32_t size = 0;
   std::vector<Segment> segments;
   // nullptr when there is no segment of that name (a string_view: no allocation on the hot path).
@@ -64,7 +65,7 @@ struct LayerInfo {
   std::size_t parameter_bytes = 0;  // weights + scales + bias as stored
 };
 
-struct NetworkInfo {
+struct LMM_API NetworkInfo {
   NetworkRole role = NetworkRole::Decompressor;
   std::vector<LayerInfo> layers;
   std::uint32_t inputs() const noexcept { return layers.empty() ? 0 : layers.front().inputs; }
@@ -139,20 +140,32 @@ struct LoadOptions {
   bool skip_zero_inputs = true;
 };
 
-class Model {
+class LMM_API Model {
  public:
   // Reads the whole file into 64-byte aligned memory owned by the model.
   static Result<Model> load_file(const std::string& path, const LoadOptions& options = {});
   // Copies `bytes`; the caller's buffer may be freed afterwards. `name` appears in messages.
   static Result<Model> load_memory(Span<const std::uint8_t> bytes, const LoadOptions& options = {},
                                    const std::string& name = "<memory>");
+  // Verifies `bytes` where they are and keeps reading them: no copy of the file. The buffer must
+  // start on a 64-byte boundary (else InvalidArgument), and stay alive and unchanged for as long
+  // as the model (an engine's memory-mapped or pak-file buffer). Only the repacked weights are
+  // allocated.
+  static Result<Model> load_borrowed(Span<const std::uint8_t> bytes, const LoadOptions& options = {},
+                                     const std::string& name = "<memory>");
 
-  // Movable, not copyable; a moved-from Model may only be destroyed or assigned to.
+  // An empty model, to be assigned a loaded one (an engine component holds a Model and reloads
+  // into it). Its accessors give zeros and empty lists; every call given it fails with
+  // InvalidArgument.
+  Model() noexcept;
+  // Movable, not copyable; a moved-from Model is empty.
   Model(Model&&) noexcept;
   Model& operator=(Model&&) noexcept;
   ~Model();
 
-  // The file's format_version (at most kFormatVersion).
+  // Whether this is an empty model (default-constructed or moved from).
+  bool empty() const noexcept { return impl_ == nullptr; }
+  // The file's format_version (at most kFormatVersion; 0 for an empty model).
   std::uint32_t format_version() const noexcept;
   // What wrote the file (the trainer's name and version, for instance).
   const std::string& producer() const noexcept;
@@ -185,7 +198,8 @@ class Model {
  private:
   friend struct detail::ModelAccess;
   explicit Model(std::unique_ptr<Impl> impl) noexcept;
-  const Impl& impl() const noexcept { return *impl_; }
+  // An empty model reads as a model with nothing in it (lib/format/load.cpp).
+  const Impl& impl() const noexcept;
   std::unique_ptr<Impl> impl_;
 };
 

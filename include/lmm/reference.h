@@ -4,12 +4,13 @@
 // and is slow, so keep it out of hot paths.
 #pragma once
 
+#include "lmm/export.h"
 #include "lmm/model.h"
 #include "lmm/span.h"
 #include "lmm/status.h"
 
 namespace lmm {
 
-Status reference_evaluate(const Model& model, NetworkRole role, Span<const float> input, Span<float> output);
+LMM_API Status reference_evaluate(const Model& model, NetworkRole role, Span<const float> input, Span<float> output);
 
 }  // namespace lmm

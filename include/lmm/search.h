@@ -8,6 +8,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <memory>
+#include "lmm/export.h"
 
 #include "lmm/model.h"
 #include "lmm/span.h"
@@ -43,7 +44,7 @@ struct SearchResult {
   std::uint64_t frames_tested = 0;  // rows whose distance was computed (brute force: all of them)
 };
 
-class SearchIndex {
+class LMM_API SearchIndex {
  public:
   // Normalises and stores the database features x of `model` (raw.lmm or model.lmm), in blocks
   // of 16 frames with their bounding boxes, for the model's kernel path. MissingData without a
@@ -81,6 +82,7 @@ class SearchIndex {
 // <= ignore_surrounding). The lowest frame wins ties. InvalidArgument for a query of the wrong
 // size or with NaN/inf values or a current_frame below -1, OutOfRange for a current_frame past
 // the database; `result` is only written on success.
-Status search(const SearchIndex& index, const SearchQuery& query, SearchMethod method, SearchResult& result) noexcept;
+LMM_API Status search(const SearchIndex& index, const SearchQuery& query, SearchMethod method,
+                      SearchResult& result) noexcept;
 
 }  // namespace lmm

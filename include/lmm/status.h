@@ -6,6 +6,7 @@
 #include <string>
 #include <type_traits>
 #include <utility>
+#include "lmm/export.h"
 
 namespace lmm {
 
@@ -26,9 +27,9 @@ enum class ErrorCode : int {
                        // input is far outside what the model was trained on
 };
 
-const char* error_code_name(ErrorCode code) noexcept;
+LMM_API const char* error_code_name(ErrorCode code) noexcept;
 
-class Status {
+class LMM_API Status {
  public:
   Status() noexcept = default;
   Status(ErrorCode code, std::string message) : code_(code), message_(std::move(message)) {}

@@ -2,6 +2,8 @@
 // nothing else of a model.
 #pragma once
 
+#include "lmm/export.h"
+
 namespace lmm {
 
 // A layer's activation function.
@@ -12,8 +14,8 @@ enum class NetworkRole { Compressor, Decompressor, Stepper, Projector };
 inline constexpr int kNetworkRoleCount = 4;
 
 // "none", "relu", "elu".
-const char* activation_name(Activation activation) noexcept;
+LMM_API const char* activation_name(Activation activation) noexcept;
 // "compressor", "decompressor", "stepper", "projector".
-const char* network_role_name(NetworkRole role) noexcept;
+LMM_API const char* network_role_name(NetworkRole role) noexcept;
 
 }  // namespace lmm

@@ -6,6 +6,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <memory>
+#include "lmm/export.h"
 
 #include "lmm/model.h"
 
@@ -15,7 +16,7 @@ namespace detail {
 struct WorkspaceAccess;
 }
 
-class Workspace {
+class LMM_API Workspace {
  public:
   Workspace() noexcept = default;
   // Room for every network of `model` (the widest layer and input of any of them), for batches

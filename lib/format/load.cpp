@@ -1,14 +1,15 @@
 // Loading: read the bytes, check the envelope (size prefix, identifier, version), run the
 // FlatBuffers verifier, then the semantic checks, then repack the networks for the kernels.
-#include <sys/stat.h>
-
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <limits>
 #include <new>
 #include <sstream>
 
 #include "format/model_access.h"
+#include "util/exceptions.h"
+#include "util/file.h"
 
 namespace lmm {
 namespace {
@@ -27,8 +28,12 @@ std::uint32_t read_u32(const std::uint8_t* p) noexcept {
 
 Result<Model> finish_load(std::unique_ptr<Model::Impl> impl, const LoadOptions& options) {
   const std::string& name = impl->name;
-  const std::uint8_t* data = impl->bytes.data();
-  const std::size_t size = impl->bytes.size();
+  if (impl->data == nullptr) {  // the model's own copy
+    impl->data = impl->bytes.data();
+    impl->size = impl->bytes.size();
+  }
+  const std::uint8_t* data = impl->data;
+  const std::size_t size = impl->size;
   if (size == 0) return error(ErrorCode::Truncated, name, "the file is empty");
   if (size < 12) return error(ErrorCode::Truncated, name, "only ", size, " bytes, too short for an lmm model");
   if (std::memcmp(data + 8, fb::ModelIdentifier(), 4) != 0) {
@@ -69,65 +74,92 @@ Result<Model> finish_load(std::unique_ptr<Model::Impl> impl, const LoadOptions& 
 }  // namespace
 
 Result<Model> Model::load_memory(Span<const std::uint8_t> bytes, const LoadOptions& options, const std::string& name) {
-  try {
+  LMM_TRY {
     auto impl = std::make_unique<Impl>();
     impl->name = name;
     impl->bytes.assign(bytes.begin(), bytes.end());
     return finish_load(std::move(impl), options);
-  } catch (const std::bad_alloc&) {
-    return error(ErrorCode::IoError, name, "out of memory while loading");
   }
+  LMM_CATCH_BAD_ALLOC(return error(ErrorCode::IoError, name, "out of memory while loading");)
+}
+
+Result<Model> Model::load_borrowed(Span<const std::uint8_t> bytes, const LoadOptions& options,
+                                   const std::string& name) {
+  if (reinterpret_cast<std::uintptr_t>(bytes.data()) % detail::kAlignment != 0)
+    return error(ErrorCode::InvalidArgument, name, "a borrowed buffer must start on a ", detail::kAlignment,
+                 "-byte boundary (this one is at address ", static_cast<const void*>(bytes.data()),
+                 "): align it or use load_memory, which copies");
+  LMM_TRY {
+    auto impl = std::make_unique<Impl>();
+    impl->name = name;
+    impl->data = bytes.data();
+    impl->size = bytes.size();
+    return finish_load(std::move(impl), options);
+  }
+  LMM_CATCH_BAD_ALLOC(return error(ErrorCode::IoError, name, "out of memory while loading");)
 }
 
 Result<Model> Model::load_file(const std::string& path, const LoadOptions& options) {
-  try {
-    struct stat info {};
-    if (::stat(path.c_str(), &info) != 0) return error(ErrorCode::IoError, path, "cannot open: ", std::strerror(errno));
-    if (S_ISDIR(info.st_mode)) return error(ErrorCode::IoError, path, "is a directory, not a model file");
+  LMM_TRY {
+    const detail::FileStatus info = detail::file_status(path);
+    if (info.error != 0) return error(ErrorCode::IoError, path, "cannot open: ", std::strerror(info.error));
+    if (info.directory) return error(ErrorCode::IoError, path, "is a directory, not a model file");
     // A FIFO or a device would block the read or never end it.
-    if (!S_ISREG(info.st_mode)) return error(ErrorCode::IoError, path, "is not a regular file");
-    std::FILE* f = std::fopen(path.c_str(), "rb");
+    if (!info.regular) return error(ErrorCode::IoError, path, "is not a regular file");
+    // A size a 32-bit address space cannot hold is refused, not cut to its low bits.
+    if (info.bytes > std::numeric_limits<std::size_t>::max())
+      return error(ErrorCode::IoError, path, "is too large to load (", info.bytes, " bytes)");
+    std::FILE* f = detail::open_file(path, "rb");
     if (!f) return error(ErrorCode::IoError, path, "cannot open: ", std::strerror(errno));
     auto impl = std::make_unique<Impl>();
     impl->name = path;
-    if (info.st_size > 0) impl->bytes.resize(static_cast<std::size_t>(info.st_size));
+    if (info.bytes > 0) impl->bytes.resize(static_cast<std::size_t>(info.bytes));
     const std::size_t got = impl->bytes.empty() ? 0 : std::fread(impl->bytes.data(), 1, impl->bytes.size(), f);
     const bool read_error = std::ferror(f) != 0;
     std::fclose(f);
     if (read_error) return error(ErrorCode::IoError, path, "read error: ", std::strerror(errno));
     impl->bytes.resize(got);
     return finish_load(std::move(impl), options);
-  } catch (const std::bad_alloc&) {
-    return error(ErrorCode::IoError, path, "out of memory while loading");
   }
+  LMM_CATCH_BAD_ALLOC(return error(ErrorCode::IoError, path, "out of memory while loading");)
 }
 
+Model::Model() noexcept = default;
 Model::Model(std::unique_ptr<Impl> impl) noexcept : impl_(std::move(impl)) {}
 Model::Model(Model&&) noexcept = default;
 Model& Model::operator=(Model&&) noexcept = default;
 Model::~Model() = default;
 
-std::uint32_t Model::format_version() const noexcept { return impl_->root->format_version(); }
-const std::string& Model::producer() const noexcept { return impl_->producer; }
-const std::vector<std::pair<std::string, std::string>>& Model::metadata() const noexcept { return impl_->metadata; }
-const Skeleton& Model::skeleton() const noexcept { return impl_->skeleton; }
-const Layout& Model::x_layout() const noexcept { return impl_->x_layout; }
-const Layout& Model::y_layout() const noexcept { return impl_->y_layout; }
-std::uint32_t Model::latent_size() const noexcept { return impl_->z_size; }
-const std::vector<NetworkInfo>& Model::networks() const noexcept { return impl_->networks; }
-const DatabaseInfo& Model::database() const noexcept { return impl_->database; }
-KernelPath Model::kernel_path() const noexcept { return impl_->path; }
-std::size_t Model::file_bytes() const noexcept { return impl_->bytes.size(); }
+const Model::Impl& Model::impl() const noexcept {
+  static const Impl empty_model = [] {
+    Impl impl;
+    impl.name = "<empty model>";
+    return impl;
+  }();
+  return impl_ ? *impl_ : empty_model;
+}
+
+std::uint32_t Model::format_version() const noexcept { return impl_ ? impl_->root->format_version() : 0; }
+const std::string& Model::producer() const noexcept { return impl().producer; }
+const std::vector<std::pair<std::string, std::string>>& Model::metadata() const noexcept { return impl().metadata; }
+const Skeleton& Model::skeleton() const noexcept { return impl().skeleton; }
+const Layout& Model::x_layout() const noexcept { return impl().x_layout; }
+const Layout& Model::y_layout() const noexcept { return impl().y_layout; }
+std::uint32_t Model::latent_size() const noexcept { return impl().z_size; }
+const std::vector<NetworkInfo>& Model::networks() const noexcept { return impl().networks; }
+const DatabaseInfo& Model::database() const noexcept { return impl().database; }
+KernelPath Model::kernel_path() const noexcept { return impl().path; }
+std::size_t Model::file_bytes() const noexcept { return impl().size; }
 
 const NetworkInfo* Model::network(NetworkRole role) const noexcept {
-  for (const NetworkInfo& n : impl_->networks)
+  for (const NetworkInfo& n : impl().networks)
     if (n.role == role) return &n;
   return nullptr;
 }
 
 std::size_t Model::packed_bytes() const noexcept {
   std::size_t bytes = 0;
-  for (const auto& p : impl_->packed)
+  for (const auto& p : impl().packed)
     if (p) bytes += p->bytes();
   return bytes;
 }

@@ -71,8 +71,11 @@ struct PoseLayout {
 }  // namespace detail
 
 struct Model::Impl {
-  std::string name;  // the file path or the caller's name, for messages
-  detail::AlignedVector<std::uint8_t> bytes;
+  std::string name;                           // the file path or the caller's name, for messages
+  detail::AlignedVector<std::uint8_t> bytes;  // the file, when the model owns it
+  // The file's bytes: bytes.data(), or the caller's buffer (Model::load_borrowed).
+  const std::uint8_t* data = nullptr;
+  std::size_t size = 0;
   const fb::Model* root = nullptr;
 
   std::string producer;

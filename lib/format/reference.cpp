@@ -11,6 +11,7 @@
 #include "format/inspect.h"
 #include "format/model_access.h"
 #include "kernels/int8_rules.h"
+#include "util/exceptions.h"
 
 namespace lmm {
 namespace {
@@ -98,6 +99,7 @@ std::vector<float> int8_network(const fb::Network* net, Span<const float> input)
 // The network of `role` when `input` (and `outputs` values, unless outputs_given is false) fit it.
 Status find_network(const Model& model, NetworkRole role, std::size_t inputs, bool outputs_given, std::size_t outputs,
                     const fb::Network** out) {
+  if (Status loaded = detail::ModelAccess::check_loaded(model, "reference_evaluate"); !loaded) return loaded;
   const Model::Impl& m = detail::ModelAccess::impl(model);
   const fb::Network* net = m.network_by_role[static_cast<int>(role)];
   if (!net) return Status(ErrorCode::MissingData, m.name + ": has no " + network_role_name(role));
@@ -116,7 +118,7 @@ Status reference_evaluate(const Model& model, NetworkRole role, Span<const float
   const fb::Network* net = nullptr;
   Status s = find_network(model, role, input.size(), true, output.size(), &net);
   if (!s) return s;
-  try {
+  LMM_TRY {
     if (model.network(role)->has_int8_layers()) {
       const std::vector<float> out = int8_network(net, input);
       std::copy(out.begin(), out.end(), output.begin());
@@ -124,9 +126,8 @@ Status reference_evaluate(const Model& model, NetworkRole role, Span<const float
       const std::vector<double> out = float_network(net, input);
       for (std::size_t o = 0; o < out.size(); ++o) output[o] = static_cast<float>(out[o]);
     }
-  } catch (const std::bad_alloc&) {
-    return Status(ErrorCode::IoError, "out of memory in reference_evaluate");
   }
+  LMM_CATCH_BAD_ALLOC(return Status(ErrorCode::IoError, "out of memory in reference_evaluate");)
   return Status::success();
 }
 
@@ -140,11 +141,8 @@ Status reference_float_activations(const Model& model, NetworkRole role, Span<co
   if (model.network(role)->has_int8_layers())
     return Status(ErrorCode::InvalidArgument, std::string(network_role_name(role)) + " has int8 layers");
   layers->clear();
-  try {
-    float_network(net, input, layers);
-  } catch (const std::bad_alloc&) {
-    return Status(ErrorCode::IoError, "out of memory in reference_float_activations");
-  }
+  LMM_TRY { float_network(net, input, layers); }
+  LMM_CATCH_BAD_ALLOC(return Status(ErrorCode::IoError, "out of memory in reference_float_activations");)
   return Status::success();
 }
 

@@ -9,8 +9,15 @@
 #include "kernels/kernels.h"
 #include "lmm/kernel_path.h"
 
-#if defined(__x86_64__) || defined(__i386__)
+// x86 under any compiler: GCC and Clang (MinGW's too) have <cpuid.h>; MSVC has the same
+// instructions as intrinsics in <intrin.h>.
+#if defined(__x86_64__) || defined(__i386__) || defined(_M_X64) || defined(_M_IX86)
+#define LMM_X86 1
+#if defined(_MSC_VER) && !defined(__clang__)
+#include <intrin.h>
+#else
 #include <cpuid.h>
+#endif
 #endif
 #if defined(__aarch64__) && defined(__linux__)
 #include <sys/auxv.h>
@@ -24,32 +31,61 @@ struct CpuFeatures {
   bool avx512 = false, avx512vnni = false, neon = false, neondot = false;
 };
 
+#if defined(LMM_X86)
+// CPUID leaf `leaf`, sub-leaf `sub` into a, b, c, d (EAX..EDX); false when the CPU's highest
+// basic leaf is below `leaf` (the registers are then left at 0).
+bool cpuid(unsigned leaf, unsigned sub, unsigned& a, unsigned& b, unsigned& c, unsigned& d) noexcept {
+  a = b = c = d = 0;
+#if defined(_MSC_VER) && !defined(__clang__)
+  int r[4] = {0, 0, 0, 0};
+  __cpuid(r, 0);
+  if (static_cast<unsigned>(r[0]) < leaf) return false;
+  __cpuidex(r, static_cast<int>(leaf), static_cast<int>(sub));
+  a = static_cast<unsigned>(r[0]);
+  b = static_cast<unsigned>(r[1]);
+  c = static_cast<unsigned>(r[2]);
+  d = static_cast<unsigned>(r[3]);
+  return true;
+#else
+  return __get_cpuid_count(leaf, sub, &a, &b, &c, &d) != 0;
+#endif
+}
+
+// XCR0, the register state the operating system saves on context switches (Linux and Windows
+// alike set it through XSETBV); call it only when CPUID says OSXSAVE.
+unsigned long long xcr0() noexcept {
+#if defined(_MSC_VER) && !defined(__clang__)
+  return _xgetbv(0);
+#else
+  // The instruction itself: GCC's _xgetbv intrinsic needs -mxsave, which this file is not built with.
+  unsigned lo = 0, hi = 0;
+  __asm__ volatile("xgetbv" : "=a"(lo), "=d"(hi) : "c"(0));
+  return (static_cast<unsigned long long>(hi) << 32) | lo;
+#endif
+}
+#endif
+
 CpuFeatures detect_cpu() noexcept {
   CpuFeatures f;
-#if defined(__x86_64__) || defined(__i386__)
+#if defined(LMM_X86)
   unsigned a = 0, b = 0, c = 0, d = 0;
-  if (!__get_cpuid(1, &a, &b, &c, &d)) return f;
+  if (!cpuid(1, 0, a, b, c, d)) return f;
   f.sse2 = (d >> 26) & 1;
   f.sse41 = (c >> 19) & 1;
   const bool fma = (c >> 12) & 1;
   const bool osxsave = (c >> 27) & 1;
   const bool avx = (c >> 28) & 1;
   // The OS must save the wider registers on context switches (XCR0), not only the CPU have them.
-  unsigned long long xcr0 = 0;
-  if (osxsave) {
-    unsigned lo = 0, hi = 0;
-    __asm__ volatile("xgetbv" : "=a"(lo), "=d"(hi) : "c"(0));
-    xcr0 = (static_cast<unsigned long long>(hi) << 32) | lo;
-  }
-  const bool os_ymm = (xcr0 & 0x6) == 0x6;
-  const bool os_zmm = (xcr0 & 0xE6) == 0xE6;
-  if (__get_cpuid_max(0, nullptr) >= 7) {
-    __cpuid_count(7, 0, a, b, c, d);
+  // Bits 1-2: XMM and YMM state; 5-7: the AVX-512 opmask and ZMM state.
+  const unsigned long long os_state = osxsave ? xcr0() : 0;
+  const bool os_ymm = (os_state & 0x6) == 0x6;
+  const bool os_zmm = (os_state & 0xE6) == 0xE6;
+  if (cpuid(7, 0, a, b, c, d)) {
     const bool avx2 = (b >> 5) & 1;
     const bool avx512f = (b >> 16) & 1, avx512dq = (b >> 17) & 1, avx512cd = (b >> 28) & 1;
     const bool avx512bw = (b >> 30) & 1, avx512vl = (b >> 31) & 1;
     const bool avx512vnni = (c >> 11) & 1;
-    __cpuid_count(7, 1, a, b, c, d);
+    cpuid(7, 1, a, b, c, d);
     const bool avxvnni = (a >> 4) & 1;
     f.avx2_fma = avx && avx2 && fma && os_ymm;
     f.avxvnni = f.avx2_fma && avxvnni;

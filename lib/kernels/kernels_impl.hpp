@@ -14,6 +14,7 @@
 #include <xsimd/xsimd.hpp>
 
 #include "kernels/kernels.h"
+#include "util/bits.h"
 
 #if defined(__AVX512F__) || defined(__AVX2__)
 #include <immintrin.h>
@@ -65,7 +66,7 @@ inline std::uint32_t compact_nonzero(const float* in, std::uint32_t n, std::uint
   for (; i + 16 <= n; i += 16) {
     const __mmask16 nz = _mm512_cmp_ps_mask(_mm512_loadu_ps(in + i), _mm512_setzero_ps(), _CMP_NEQ_UQ);
     _mm512_storeu_si512(idx + count, _mm512_maskz_compress_epi32(nz, lanes));
-    count += static_cast<std::uint32_t>(__builtin_popcount(nz));
+    count += popcount(nz);
     lanes = _mm512_add_epi32(lanes, step);
   }
 #elif defined(__AVX2__)
@@ -73,7 +74,7 @@ inline std::uint32_t compact_nonzero(const float* in, std::uint32_t n, std::uint
     unsigned nz = static_cast<unsigned>(
         _mm256_movemask_ps(_mm256_cmp_ps(_mm256_loadu_ps(in + i), _mm256_setzero_ps(), _CMP_NEQ_UQ)));
     while (nz) {
-      idx[count++] = i + static_cast<std::uint32_t>(__builtin_ctz(nz));
+      idx[count++] = i + count_trailing_zeros(nz);
       nz &= nz - 1;
     }
   }

@@ -19,6 +19,7 @@
 #include "lmm/decompress.h"
 #include "matching/matcher.h"
 #include "util/aligned.h"
+#include "util/bits.h"
 #include "util/half.h"
 
 namespace lmm {
@@ -285,7 +286,7 @@ inline std::uint32_t candidates(const Impl& ix, std::uint32_t b, std::int64_t sk
 inline void take_best(std::uint32_t b, std::uint32_t mask, const float* out16, float& best,
                       std::int64_t& frame) noexcept {
   while (mask) {
-    const std::uint32_t lane = static_cast<std::uint32_t>(__builtin_ctz(mask));
+    const std::uint32_t lane = detail::count_trailing_zeros(mask);
     if (out16[lane] < best) {
       best = out16[lane];
       frame = std::int64_t(b) * kLanes + lane;
@@ -301,6 +302,7 @@ inline std::uint64_t real_lanes(const Impl& ix, std::uint32_t b) noexcept {
 }  // namespace
 
 Result<SearchIndex> SearchIndex::build(const Model& model, const SearchIndexOptions& options) {
+  if (Status loaded = detail::ModelAccess::check_loaded(model, "SearchIndex::build"); !loaded) return loaded;
   const Model::Impl& m = detail::ModelAccess::impl(model);
   if (element_bytes(options.storage) == 0)
     return Status(ErrorCode::InvalidArgument, std::string("search index storage ") + dtype_name(options.storage) +

@@ -129,6 +129,7 @@ void forward_kinematics(Span<const int> parents, Pose& pose) noexcept {
 }
 
 Status decode_local_pose(const Model& model, Span<const float> y, Pose& pose) {
+  if (Status loaded = detail::ModelAccess::check_loaded(model, "decode_pose"); !loaded) return loaded;
   const Model::Impl& m = detail::ModelAccess::impl(model);
   const detail::PoseLayout& L = m.pose_layout;
   if (!L.problem.empty()) return Status(ErrorCode::MissingData, m.name + ": cannot decode poses: " + L.problem);

@@ -14,6 +14,9 @@
 namespace lmm {
 namespace {
 
+// Not M_PI: POSIX's, which strict C++17 on MinGW (and MSVC without _USE_MATH_DEFINES) lacks.
+constexpr float kPi = 3.14159265358979323846f;
+
 float len(const Vec3& v) { return std::sqrt(v.x * v.x + v.y * v.y + v.z * v.z); }
 
 SimulationState settled(const PadInput& pad, const ControllerSettings& s, float seconds = 6.0f) {
@@ -79,7 +82,7 @@ TEST(Controller, StrafeKeepsTheFacingAndStillKeepsIt) {
   PadInput left;
   left.stick_x = -1.0f;
   state = settled(left, s, 4.0f);
-  EXPECT_NEAR(std::fabs(heading(state.rotation)), float(M_PI) / 2, 1e-3f);
+  EXPECT_NEAR(std::fabs(heading(state.rotation)), kPi / 2, 1e-3f);
   const PadInput still;
   const Desire d = desired(still, state, s);
   EXPECT_EQ(len(d.velocity), 0.0f);
@@ -97,7 +100,7 @@ TEST(Controller, QueryHoldsTheTrajectoryInTheRootsFrame) {
   std::vector<float> current(F), query(F);
   for (std::size_t i = 0; i < F; ++i) current[i] = float(i);
   Trajectory t;
-  const Quat quarter{std::cos(float(M_PI) / 4), 0.0f, std::sin(float(M_PI) / 4), 0.0f};  // +z -> +x
+  const Quat quarter{std::cos(kPi / 4), 0.0f, std::sin(kPi / 4), 0.0f};  // +z -> +x
   for (std::size_t k = 0; k < kTrajectoryPoints; ++k) {
     t.positions[k] = Vec3{1.0f + float(k + 1), 0.0f, 2.0f};  // along +x from the root at (1, 0, 2)
     t.rotations[k] = quarter;

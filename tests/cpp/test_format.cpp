@@ -91,11 +91,13 @@ TEST(Format, MissingFileDirectoryAndEmptyFile) {
   expect_error(Model::load_file(empty), ErrorCode::Truncated, "empty");
   std::remove(empty.c_str());
   expect_error(load_bytes({}), ErrorCode::Truncated, "empty");
+#if !defined(_WIN32)  // Windows has no FIFOs in its file system (its named pipes are \\.\pipe\)
   // A FIFO with no writer would block fopen for ever: refused before it is opened.
   const std::string fifo = temp_path("fifo.lmm");
   ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
   expect_error(Model::load_file(fifo), ErrorCode::IoError, "is not a regular file");
   std::remove(fifo.c_str());
+#endif
 }
 
 TEST(Format, WrongIdentifier) {

@@ -4,7 +4,7 @@
 set(LMM_FUZZ_SEEDS ${CMAKE_BINARY_DIR}/fuzz-seeds)
 
 add_executable(fuzz_replay fuzz_model.cpp replay_main.cpp)
-target_link_libraries(fuzz_replay PRIVATE lmm::lmm)
+target_link_libraries(fuzz_replay PRIVATE lmm::internal)
 lmm_warnings(fuzz_replay)
 
 add_test(NAME fuzz_seeds COMMAND ${LMM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/seeds.py ${LMM_FUZZ_SEEDS})
@@ -19,6 +19,6 @@ if(LMM_FUZZ)
   add_executable(fuzz_model fuzz_model.cpp)
   target_compile_options(fuzz_model PRIVATE -fsanitize=fuzzer)
   target_link_options(fuzz_model PRIVATE -fsanitize=fuzzer)
-  target_link_libraries(fuzz_model PRIVATE lmm::lmm)
+  target_link_libraries(fuzz_model PRIVATE lmm::internal)
   lmm_warnings(fuzz_model)
 endif()

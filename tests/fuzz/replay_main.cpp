@@ -46,14 +46,14 @@ int main(int argc, char** argv) {
       std::ifstream in(p, std::ios::binary);
       const std::vector<char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
       if (in.bad()) {
-        std::fprintf(stderr, "fuzz_replay: %s: cannot be read\n", p.c_str());
+        std::fprintf(stderr, "fuzz_replay: %s: cannot be read\n", p.string().c_str());
         return 2;
       }
       const std::size_t loaded = lmm_fuzz_loaded;
       LLVMFuzzerTestOneInput(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size());
       ++inputs;
       if (must_load && lmm_fuzz_loaded == loaded) {
-        std::fprintf(stderr, "fuzz_replay: %s: does not load as a model\n", p.c_str());
+        std::fprintf(stderr, "fuzz_replay: %s: does not load as a model\n", p.string().c_str());
         failed = 1;
       }
     }

@@ -1,0 +1,137 @@
+// lmm's C API: the runtime behind opaque handles and error codes, for engines and languages that
+// do not take C++ (C, C#, Rust, Python's ctypes). No C++ type crosses it.
+//
+// Errors: every call that can fail returns an lmm_error (LMM_OK is 0); lmm_last_error_message()
+// then says why, for the calling thread, until its next call into this API. Nothing here throws,
+// aborts or reads through a null pointer: a null handle or a null array with a nonzero count is
+// refused with LMM_ERROR_INVALID_ARGUMENT. Counts are numbers of floats (or of frames, of joints),
+// checked against what the model needs; nothing is written to an output on an error.
+//
+// Threads: as in C++. A model is immutable once loaded and may be used by any number of threads
+// at once; a workspace belongs to one thread at a time. The decompress, step, project and decode
+// calls never allocate.
+//
+// Conventions (docs/conventions.md): metres, seconds, radians; quaternions are (w, x, y, z).
+#ifndef LMM_LMM_C_H
+#define LMM_LMM_C_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+#include "lmm/export.h"
+#include "lmm/version.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+// The same codes, in the same order, as lmm::ErrorCode (lmm/status.h, which says what each means).
+typedef enum lmm_error {
+  LMM_OK = 0,
+  LMM_ERROR_IO = 1,
+  LMM_ERROR_TRUNCATED = 2,
+  LMM_ERROR_WRONG_IDENTIFIER = 3,
+  LMM_ERROR_UNSUPPORTED_VERSION = 4,
+  LMM_ERROR_CORRUPT_FILE = 5,
+  LMM_ERROR_INVALID_MODEL = 6,
+  LMM_ERROR_MISSING_DATA = 7,
+  LMM_ERROR_INVALID_ARGUMENT = 8,
+  LMM_ERROR_OUT_OF_RANGE = 9,
+  LMM_ERROR_WORKSPACE_TOO_SMALL = 10,
+  LMM_ERROR_UNSUPPORTED = 11,
+  LMM_ERROR_NON_FINITE = 12
+} lmm_error;
+
+// The networks a model file may hold (lmm::NetworkRole).
+typedef enum lmm_network {
+  LMM_NETWORK_COMPRESSOR = 0,
+  LMM_NETWORK_DECOMPRESSOR = 1,
+  LMM_NETWORK_STEPPER = 2,
+  LMM_NETWORK_PROJECTOR = 3
+} lmm_network;
+
+// A loaded model (lmm::Model).
+typedef struct lmm_model lmm_model;
+// Scratch memory for one thread's calls on one model (lmm::Workspace, and room for a decoded pose).
+typedef struct lmm_workspace lmm_workspace;
+
+// One joint's transform: rotation (w, x, y, z), a unit quaternion; position in metres.
+typedef struct lmm_transform {
+  float rotation[4];
+  float position[3];
+} lmm_transform;
+
+// The library's version ("major.minor.patch"); each pointer may be null.
+LMM_API const char* lmm_version(int* major, int* minor, int* patch);
+// The newest model format version this runtime reads (not the library's version).
+LMM_API uint32_t lmm_format_version(void);
+// "ok", "io_error", ...: the name of an error code ("unknown" for a value that is none).
+LMM_API const char* lmm_error_name(lmm_error error);
+// Why this thread's last call failed ("" after a call that succeeded). Valid until the thread's
+// next call into this API.
+LMM_API const char* lmm_last_error_message(void);
+
+// Reads a model file (`path` in UTF-8, on Windows too). On success *out is a new model, to be freed with lmm_model_free; on an
+// error *out is set to null.
+LMM_API lmm_error lmm_model_load_file(const char* path, lmm_model** out);
+// Loads a model from `size` bytes, copied: the caller's buffer may be freed afterwards.
+LMM_API lmm_error lmm_model_load_memory(const void* bytes, size_t size, lmm_model** out);
+// Loads a model from `size` bytes without copying them: the buffer must start on a 64-byte
+// boundary and stay alive and unchanged until lmm_model_free.
+LMM_API lmm_error lmm_model_load_borrowed(const void* bytes, size_t size, lmm_model** out);
+// Frees a model (null is a no-op). Workspaces made for it must be freed first or not used again.
+LMM_API void lmm_model_free(lmm_model* model);
+
+// Sizes (0 for a null model): the feature vector x, the latent z, the pose vector y, the
+// skeleton's joints, the database's frames (0 without a database), frames per second.
+LMM_API uint32_t lmm_model_feature_size(const lmm_model* model);
+LMM_API uint32_t lmm_model_latent_size(const lmm_model* model);
+LMM_API uint32_t lmm_model_pose_size(const lmm_model* model);
+LMM_API uint32_t lmm_model_joint_count(const lmm_model* model);
+LMM_API uint32_t lmm_model_frame_count(const lmm_model* model);
+LMM_API float lmm_model_fps(const lmm_model* model);
+// 1 when the model has the network, 0 otherwise (or for a null model).
+LMM_API int lmm_model_has_network(const lmm_model* model, lmm_network network);
+// Joint `joint` of the skeleton: its name (valid while the model lives), its parent (-1 for the
+// root; parents come before children) and its offset from the parent (3 floats, metres). Each
+// output pointer may be null.
+LMM_API lmm_error lmm_model_joint(const lmm_model* model, uint32_t joint, const char** name, int32_t* parent,
+                                  float* offset);
+
+// Scratch for calls on `model` with batches of up to `max_batch` rows (at least 1; larger batches
+// are processed max_batch rows at a time). Free with lmm_workspace_free.
+LMM_API lmm_error lmm_workspace_create(const lmm_model* model, size_t max_batch, lmm_workspace** out);
+// Frees a workspace (null is a no-op).
+LMM_API void lmm_workspace_free(lmm_workspace* workspace);
+
+// y (pose_size) = Decompressor(x (feature_size), z (latent_size)).
+LMM_API lmm_error lmm_decompress(const lmm_model* model, lmm_workspace* workspace, const float* x, size_t x_count,
+                                 const float* z, size_t z_count, float* y, size_t y_count);
+// y = the decompressed pose of database frame `frame`.
+LMM_API lmm_error lmm_decompress_frame(const lmm_model* model, lmm_workspace* workspace, uint32_t frame, float* y,
+                                       size_t y_count);
+// `rows` rows at once, row-major: x is rows x feature_size, z rows x latent_size, y rows x pose_size.
+LMM_API lmm_error lmm_decompress_batch(const lmm_model* model, lmm_workspace* workspace, size_t rows,
+                                       const float* x, size_t x_count, const float* z, size_t z_count, float* y,
+                                       size_t y_count);
+// The database frames given, at once: y is frame_count x pose_size.
+LMM_API lmm_error lmm_decompress_frames(const lmm_model* model, lmm_workspace* workspace, const uint32_t* frames,
+                                        size_t frame_count, float* y, size_t y_count);
+// (x_next, z_next) = Stepper(x, z): one frame on (lmm::step).
+LMM_API lmm_error lmm_step(const lmm_model* model, lmm_workspace* workspace, const float* x, size_t x_count,
+                           const float* z, size_t z_count, float* x_next, size_t x_next_count, float* z_next,
+                           size_t z_next_count);
+// (x_out, z_out) = Projector(query): the nearest database features and their latent (lmm::project).
+LMM_API lmm_error lmm_project(const lmm_model* model, lmm_workspace* workspace, const float* query,
+                              size_t query_count, float* x_out, size_t x_out_count, float* z_out, size_t z_out_count);
+// Decodes a pose vector y (pose_size) into per-joint transforms: `local` (relative to the
+// parent) and `global` (character space, by forward kinematics), each joint_count entries; either
+// may be null when not wanted.
+LMM_API lmm_error lmm_decode_pose(const lmm_model* model, lmm_workspace* workspace, const float* y, size_t y_count,
+                                  lmm_transform* local, lmm_transform* global, size_t joint_count);
+
+#ifdef __cplusplus
+}  // extern "C"
+#endif
+
+#endif  // LMM_LMM_C_H
