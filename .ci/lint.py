@@ -79,6 +79,9 @@ def flake8() -> list[str]:
 
 
 TIDY_ARGS = ["--quiet", "--extra-arg=-Wno-unknown-warning-option"]  # the database holds GCC-only flags
+# GCC-only options that clang refuses outright (not warnings): dropped from clang-tidy's copy of the
+# compile database (lib/CMakeLists.txt says why the build uses each).
+GCC_ONLY_OPTIONS = {"-fno-gnu-unique"}
 
 
 def preprocessed(entry: dict) -> bytes:
@@ -103,6 +106,9 @@ def clang_tidy(build: Path) -> list[str]:
                if e["file"].startswith(str(ROOT) + "/") and "/generated/" not in e["file"]}
     cache = build / "lint-cache"
     cache.mkdir(exist_ok=True)
+    for e in entries.values():
+        e["command"] = " ".join(a for a in shlex.split(e["command"]) if a not in GCC_ONLY_OPTIONS)
+    write(cache / "compile_commands.json", json.dumps(list(entries.values()), indent=1))
     version = subprocess.run(["clang-tidy", "--version"], capture_output=True, text=True).stdout
     config = (ROOT / ".clang-tidy").read_bytes()
 
@@ -114,10 +120,15 @@ def clang_tidy(build: Path) -> list[str]:
         hit = cache / f"{key}.txt"
         if unit and hit.is_file():
             return hit.read_text().splitlines()
-        run = subprocess.run(["clang-tidy", "-p", str(build), *TIDY_ARGS, source], cwd=ROOT,
+        run = subprocess.run(["clang-tidy", "-p", str(cache), *TIDY_ARGS, source], cwd=ROOT,
                              capture_output=True, text=True)
         found = [line.replace(str(ROOT) + "/", "") for line in run.stdout.splitlines()
                  if ": error:" in line or ": warning:" in line]
+        if run.returncode != 0 and not found:
+            # clang-tidy could not analyse the file at all (an option clang refuses, a missing
+            # header): that is a finding, not a clean file.
+            why = next((line for line in run.stderr.splitlines() if "error" in line), run.stderr.strip()[-300:])
+            return [f"{source.replace(str(ROOT) + '/', '')}: error: clang-tidy could not analyse it: {why}"]
         if unit:
             write(hit, "".join(f"{line}\n" for line in found))
         return found

@@ -19,6 +19,7 @@ add_custom_target(lmm_schema_cpp DEPENDS ${LMM_GENERATED_DIR}/lmm_generated.h)
 set(LMM_PRIVATE_NAMESPACES flatbuffers=lmm_private_flatbuffers xsimd=lmm_private_xsimd)
 add_library(lmm_objects OBJECT
   c_api.cpp
+  util/aligned.cpp
   format/load.cpp
   format/validate.cpp
   format/keys.cpp

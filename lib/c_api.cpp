@@ -9,10 +9,13 @@
 #include <string>
 #include <type_traits>
 
+#include "lmm/allocator.h"
+#include "lmm/character.h"
 #include "lmm/decompress.h"
 #include "lmm/matching.h"
 #include "lmm/model.h"
 #include "lmm/pose.h"
+#include "lmm/search.h"
 #include "lmm/status.h"
 #include "lmm/version.h"
 #include "lmm/workspace.h"
@@ -26,6 +29,17 @@ struct lmm_workspace {
   const lmm_model* owner = nullptr;  // the model it was made for (its sizes, its skeleton)
   lmm::Workspace workspace;
   lmm::Pose pose;  // decode_pose's output, sized once for the owner's skeleton
+};
+
+struct lmm_search_index {
+  const lmm_model* owner = nullptr;
+  lmm::SearchIndex index;
+};
+
+struct lmm_character {
+  const lmm_model* owner = nullptr;
+  lmm::Character character;
+  lmm::TickScratch scratch;  // one character's: the C API ticks characters one at a time
 };
 
 namespace {
@@ -49,6 +63,8 @@ LMM_SAME(LMM_NETWORK_COMPRESSOR, lmm::NetworkRole::Compressor);
 LMM_SAME(LMM_NETWORK_DECOMPRESSOR, lmm::NetworkRole::Decompressor);
 LMM_SAME(LMM_NETWORK_STEPPER, lmm::NetworkRole::Stepper);
 LMM_SAME(LMM_NETWORK_PROJECTOR, lmm::NetworkRole::Projector);
+LMM_SAME(LMM_CHARACTER_BASIC, lmm::CharacterMode::Basic);
+LMM_SAME(LMM_CHARACTER_LEARNED, lmm::CharacterMode::Learned);
 #undef LMM_SAME
 
 thread_local std::string last_message;
@@ -132,6 +148,12 @@ const char* lmm_error_name(lmm_error error) {
 
 const char* lmm_last_error_message(void) { return last_message.c_str(); }
 
+lmm_error lmm_set_allocator(void* (*allocate)(void* user, size_t bytes, size_t alignment),
+                            void (*deallocate)(void* user, void* memory, size_t bytes), void* user) {
+  LMM_TRY { return report(lmm::set_allocator(lmm::Allocator{allocate, deallocate, user})); }
+  LMM_CATCH_BAD_ALLOC(return fail(LMM_ERROR_INVALID_ARGUMENT, "lmm_set_allocator: out of memory");)
+}
+
 lmm_error lmm_model_load_file(const char* path, lmm_model** out) {
   if (path == nullptr) {
     if (out) *out = nullptr;
@@ -203,7 +225,8 @@ lmm_error lmm_workspace_create(const lmm_model* model, size_t max_batch, lmm_wor
     w->owner = model;
     w->workspace = lmm::Workspace(model->model, max_batch);
     w->pose = lmm::Pose(model->model.skeleton());
-    if (w->workspace.max_batch() == 0) return fail(LMM_ERROR_IO, "lmm_workspace_create: out of memory for the workspace");
+    if (w->workspace.max_batch() == 0)
+      return fail(LMM_ERROR_IO, "lmm_workspace_create: out of memory for the workspace");
     *out = w.release();
     return report(lmm::Status::success());
   }
@@ -306,6 +329,79 @@ lmm_error lmm_decode_pose(const lmm_model* model, lmm_workspace* workspace, cons
     }
   }
   return report(status);
+}
+
+lmm_error lmm_search_index_build(const lmm_model* model, lmm_search_index** out) {
+  const char* call = "lmm_search_index_build";
+  if (out == nullptr) return bad_argument(call, "the output pointer is null");
+  *out = nullptr;
+  if (model == nullptr) return bad_argument(call, "the model is null");
+  LMM_TRY {
+    lmm::Result<lmm::SearchIndex> built = lmm::SearchIndex::build(model->model);
+    if (!built) return report(built.status());
+    lmm_search_index* handle = new (std::nothrow) lmm_search_index{model, std::move(*built)};
+    if (handle == nullptr) return fail(LMM_ERROR_IO, "lmm_search_index_build: out of memory");
+    *out = handle;
+    return report(lmm::Status::success());
+  }
+  LMM_CATCH_BAD_ALLOC(return fail(LMM_ERROR_IO, "lmm_search_index_build: out of memory");)
+}
+
+void lmm_search_index_free(lmm_search_index* index) { delete index; }
+
+lmm_error lmm_character_create(const lmm_model* model, const lmm_search_index* index, lmm_character_mode mode,
+                               const float* position, float heading, lmm_character** out) {
+  const char* call = "lmm_character_create";
+  if (out == nullptr) return bad_argument(call, "the output pointer is null");
+  *out = nullptr;
+  if (model == nullptr) return bad_argument(call, "the model is null");
+  if (mode != LMM_CHARACTER_BASIC && mode != LMM_CHARACTER_LEARNED) return bad_argument(call, "unknown mode");
+  if (mode == LMM_CHARACTER_BASIC && index == nullptr) return bad_argument(call, "basic mode needs a search index");
+  if (index != nullptr && index->owner != model) return bad_argument(call, "the index was built from another model");
+  lmm::CharacterSettings settings;
+  settings.mode = static_cast<lmm::CharacterMode>(mode);
+  const lmm::Vec3 at = position ? lmm::Vec3{position[0], position[1], position[2]} : lmm::Vec3{};
+  LMM_TRY {
+    lmm::Result<lmm::Character> made =
+        lmm::Character::create(model->model, index ? &index->index : nullptr, settings, at, heading);
+    if (!made) return report(made.status());
+    std::unique_ptr<lmm_character> c(new (std::nothrow) lmm_character{model, std::move(*made), {}});
+    if (c == nullptr) return fail(LMM_ERROR_IO, "lmm_character_create: out of memory");
+    c->scratch = lmm::TickScratch(model->model, 1);
+    *out = c.release();
+    return report(lmm::Status::success());
+  }
+  LMM_CATCH_BAD_ALLOC(return fail(LMM_ERROR_IO, "lmm_character_create: out of memory");)
+}
+
+void lmm_character_free(lmm_character* character) { delete character; }
+
+lmm_error lmm_character_tick(lmm_character* character, const lmm_pad* pad, float dt) {
+  if (character == nullptr) return bad_argument("lmm_character_tick", "the character is null");
+  lmm::PadInput input;
+  if (pad != nullptr) {
+    input.stick_x = pad->stick_x;
+    input.stick_y = pad->stick_y;
+    input.run = pad->run != 0;
+    input.strafe = pad->strafe != 0;
+    input.face_x = pad->face_x;
+    input.face_y = pad->face_y;
+  }
+  return report(character->character.tick(input, dt, character->scratch));
+}
+
+lmm_error lmm_character_pose(const lmm_character* character, lmm_transform* world, size_t joint_count) {
+  const char* call = "lmm_character_pose";
+  if (character == nullptr) return bad_argument(call, "the character is null");
+  const lmm::Pose& pose = character->character.pose();
+  if (world == nullptr) return bad_argument(call, "the output array is null");
+  if (joint_count != pose.joint_count()) return bad_argument(call, "joint_count is not the skeleton's");
+  for (std::size_t j = 0; j < joint_count; ++j) {
+    const lmm::Quat& q = pose.global_rotations[j];
+    const lmm::Vec3& p = pose.global_positions[j];
+    world[j] = lmm_transform{{q.w, q.x, q.y, q.z}, {p.x, p.y, p.z}};
+  }
+  return report(lmm::Status::success());
 }
 
 }  // extern "C"

@@ -120,7 +120,7 @@ if(NOT WIN32)
   target_link_libraries(test_c_api PRIVATE m)
 endif()
 add_test(NAME c_api_model
-         COMMAND ${LMM_PYTHON} -m lmm_train random-model ${LMM_C_API_DIR}/db.lmm --frames 40 --joints 6 --z 8
+         COMMAND ${LMM_PYTHON} -m lmm_train random-model ${LMM_C_API_DIR}/db.lmm --frames 90 --with-y --joints 6 --z 8
                  --hidden 32
          WORKING_DIRECTORY ${PROJECT_SOURCE_DIR}/train)
 set_tests_properties(c_api_model PROPERTIES FIXTURES_SETUP c_api_model

@@ -1,6 +1,7 @@
 // lmm: learned motion matching runtime. One include for the whole public API.
 #pragma once
 
+#include "lmm/allocator.h"
 #include "lmm/character.h"
 #include "lmm/controller.h"
 #include "lmm/decompress.h"

@@ -71,8 +71,15 @@ LMM_API const char* lmm_error_name(lmm_error error);
 // next call into this API.
 LMM_API const char* lmm_last_error_message(void);
 
-// Reads a model file (`path` in UTF-8, on Windows too). On success *out is a new model, to be freed with lmm_model_free; on an
-// error *out is set to null.
+// Routes lmm's large buffers (models' files and weights, workspaces) to the caller's allocator
+// (lmm::set_allocator in lmm/allocator.h says the rules): `allocate` returns `bytes` aligned to
+// `alignment`, or null; `deallocate` gives them back. Both null restores the default; exactly one
+// null is LMM_ERROR_INVALID_ARGUMENT. Memory goes back to the allocator it came from.
+LMM_API lmm_error lmm_set_allocator(void* (*allocate)(void* user, size_t bytes, size_t alignment),
+                                    void (*deallocate)(void* user, void* memory, size_t bytes), void* user);
+
+// Reads a model file (`path` in UTF-8, on Windows too). On success *out is a new model, to be freed with
+// lmm_model_free; on an error *out is set to null.
 LMM_API lmm_error lmm_model_load_file(const char* path, lmm_model** out);
 // Loads a model from `size` bytes, copied: the caller's buffer may be freed afterwards.
 LMM_API lmm_error lmm_model_load_memory(const void* bytes, size_t size, lmm_model** out);
@@ -111,9 +118,8 @@ LMM_API lmm_error lmm_decompress(const lmm_model* model, lmm_workspace* workspac
 LMM_API lmm_error lmm_decompress_frame(const lmm_model* model, lmm_workspace* workspace, uint32_t frame, float* y,
                                        size_t y_count);
 // `rows` rows at once, row-major: x is rows x feature_size, z rows x latent_size, y rows x pose_size.
-LMM_API lmm_error lmm_decompress_batch(const lmm_model* model, lmm_workspace* workspace, size_t rows,
-                                       const float* x, size_t x_count, const float* z, size_t z_count, float* y,
-                                       size_t y_count);
+LMM_API lmm_error lmm_decompress_batch(const lmm_model* model, lmm_workspace* workspace, size_t rows, const float* x,
+                                       size_t x_count, const float* z, size_t z_count, float* y, size_t y_count);
 // The database frames given, at once: y is frame_count x pose_size.
 LMM_API lmm_error lmm_decompress_frames(const lmm_model* model, lmm_workspace* workspace, const uint32_t* frames,
                                         size_t frame_count, float* y, size_t y_count);
@@ -122,13 +128,47 @@ LMM_API lmm_error lmm_step(const lmm_model* model, lmm_workspace* workspace, con
                            const float* z, size_t z_count, float* x_next, size_t x_next_count, float* z_next,
                            size_t z_next_count);
 // (x_out, z_out) = Projector(query): the nearest database features and their latent (lmm::project).
-LMM_API lmm_error lmm_project(const lmm_model* model, lmm_workspace* workspace, const float* query,
-                              size_t query_count, float* x_out, size_t x_out_count, float* z_out, size_t z_out_count);
+LMM_API lmm_error lmm_project(const lmm_model* model, lmm_workspace* workspace, const float* query, size_t query_count,
+                              float* x_out, size_t x_out_count, float* z_out, size_t z_out_count);
 // Decodes a pose vector y (pose_size) into per-joint transforms: `local` (relative to the
 // parent) and `global` (character space, by forward kinematics), each joint_count entries; either
 // may be null when not wanted.
 LMM_API lmm_error lmm_decode_pose(const lmm_model* model, lmm_workspace* workspace, const float* y, size_t y_count,
                                   lmm_transform* local, lmm_transform* global, size_t joint_count);
+
+// Motion matching as a game runs it (lmm/character.h): characters driven by a pad. Basic mode
+// searches a database (a search index built from a raw.lmm-style model with features x and poses
+// y); learned mode runs the projector, stepper and decompressor (no index).
+typedef struct lmm_search_index lmm_search_index;
+typedef struct lmm_character lmm_character;
+
+typedef enum lmm_character_mode { LMM_CHARACTER_BASIC = 0, LMM_CHARACTER_LEARNED = 1 } lmm_character_mode;
+
+// One frame of a pad (lmm::PadInput): the movement stick (each in [-1, 1]), run and strafe held
+// (0 or 1), and the facing (world x, z) while strafing.
+typedef struct lmm_pad {
+  float stick_x, stick_y;
+  int run, strafe;
+  float face_x, face_y;
+} lmm_pad;
+
+// The search index of `model`'s database features, for basic characters (float32 storage).
+LMM_API lmm_error lmm_search_index_build(const lmm_model* model, lmm_search_index** out);
+// Frees an index (null is a no-op); its characters must be freed first.
+LMM_API void lmm_search_index_free(lmm_search_index* index);
+
+// A character with lmm::CharacterSettings' defaults in `mode`, standing at `position` (3 floats,
+// world, metres, y up; null: the origin) facing `heading` radians about +y (0: +z). `index`: basic
+// mode's, built from `model` (null in learned mode). The model and the index must outlive the
+// character. It holds its own scratch: tick it from one thread at a time.
+LMM_API lmm_error lmm_character_create(const lmm_model* model, const lmm_search_index* index, lmm_character_mode mode,
+                                       const float* position, float heading, lmm_character** out);
+// Frees a character (null is a no-op).
+LMM_API void lmm_character_free(lmm_character* character);
+// One frame of `dt` seconds with `pad` (null: the stick at rest).
+LMM_API lmm_error lmm_character_tick(lmm_character* character, const lmm_pad* pad, float dt);
+// The pose shown, in world space: joint_count transforms (the model's skeleton).
+LMM_API lmm_error lmm_character_pose(const lmm_character* character, lmm_transform* world, size_t joint_count);
 
 #ifdef __cplusplus
 }  // extern "C"

@@ -10,37 +10,18 @@
 
 #include "util/exceptions.h"
 
-#if defined(_WIN32)
-#include <malloc.h>  // _aligned_malloc, _aligned_free
-#endif
-
 namespace lmm::detail {
 
 constexpr std::size_t kAlignment = 64;
 
-// The library's only aligned allocation and release: every aligned buffer comes from here (an
-// allocator hook belongs in these two functions). Returns `bytes` rounded up to a whole number of
-// kAlignment blocks (at least one), or nullptr when that is not addressable or memory is short.
-// The Windows C runtimes (MSVC's and MinGW's) have no std::aligned_alloc, and memory from
-// _aligned_malloc must go back through _aligned_free, not free.
-inline void* aligned_allocate(std::size_t bytes) noexcept {
-  if (bytes > std::numeric_limits<std::size_t>::max() - kAlignment) return nullptr;
-  const std::size_t rounded = bytes == 0 ? kAlignment : (bytes + kAlignment - 1) / kAlignment * kAlignment;
-#if defined(_WIN32)
-  return _aligned_malloc(rounded, kAlignment);
-#else
-  return std::aligned_alloc(kAlignment, rounded);  // C++17: the size must be a multiple of the alignment
-#endif
-}
+// The library's only aligned allocation and release: every aligned buffer comes from here, through
+// the allocator lmm::set_allocator installed (lib/util/aligned.cpp). Returns `bytes` rounded up to
+// a whole number of kAlignment blocks (at least one), or nullptr when that is not addressable or
+// memory is short.
+void* aligned_allocate(std::size_t bytes) noexcept;
 
-// Releases memory from aligned_allocate (nullptr is a no-op).
-inline void aligned_free(void* p) noexcept {
-#if defined(_WIN32)
-  _aligned_free(p);
-#else
-  std::free(p);
-#endif
-}
+// Releases memory from aligned_allocate (nullptr is a no-op), to the allocator it came from.
+void aligned_free(void* p) noexcept;
 
 template <class T>
 struct AlignedAllocator {

@@ -9,7 +9,10 @@
 
 #if defined(LMM_NO_EXCEPTIONS)
 #define LMM_TRY if (true)
-#define LMM_CATCH_BAD_ALLOC(handler) else { handler }  // never taken: keeps every path returning
+#define LMM_CATCH_BAD_ALLOC(handler) \
+  else {                             \
+    handler                          \
+  }  // never taken: keeps every path returning
 #define LMM_THROW_BAD_ALLOC() std::abort()
 #else
 #define LMM_TRY try

@@ -90,6 +90,43 @@ static void test_version(void) {
   CHECK(strcmp(lmm_error_name((lmm_error)-1), "unknown") == 0);
 }
 
+/* An engine's allocator for lmm's large buffers: counts blocks; aligned by hand over malloc. */
+static size_t blocks_out = 0, blocks_taken = 0;
+
+static void* engine_allocate(void* user, size_t bytes, size_t alignment) {
+  (void)user;
+  unsigned char* raw = (unsigned char*)malloc(bytes + alignment + sizeof(void*));
+  if (!raw) return NULL;
+  size_t base = (size_t)(raw + sizeof(void*));
+  void** aligned = (void**)((base + alignment - 1) / alignment * alignment);
+  aligned[-1] = raw;
+  ++blocks_out;
+  ++blocks_taken;
+  return aligned;
+}
+
+static void engine_deallocate(void* user, void* memory, size_t bytes) {
+  (void)user;
+  (void)bytes;
+  --blocks_out;
+  free(((void**)memory)[-1]);
+}
+
+static void test_allocator(const char* path) {
+  int tag = 0;
+  CHECK(lmm_set_allocator(engine_allocate, engine_deallocate, &tag) == LMM_OK);
+  lmm_model* m = NULL;
+  lmm_workspace* ws = NULL;
+  CHECK(lmm_model_load_file(path, &m) == LMM_OK);
+  CHECK(lmm_workspace_create(m, 2, &ws) == LMM_OK);
+  CHECK(blocks_taken >= 3 && blocks_out == blocks_taken);
+  CHECK(lmm_set_allocator(NULL, NULL, NULL) == LMM_OK); /* the default again; these blocks still go back to ours */
+  lmm_workspace_free(ws);
+  lmm_model_free(m);
+  CHECK(blocks_out == 0);
+  CHECK_ERROR(lmm_set_allocator(engine_allocate, NULL, NULL), LMM_ERROR_INVALID_ARGUMENT, "both");
+}
+
 static void test_loading(const char* path) {
   lmm_model* m = (lmm_model*)1;
   CHECK_ERROR(lmm_model_load_file("/nonexistent/model.lmm", &m), LMM_ERROR_IO, "/nonexistent/model.lmm");
@@ -287,6 +324,54 @@ static void test_stepper_projector(const char* stepper_path, const char* project
   lmm_model_free(p);
 }
 
+static void test_characters(const char* db_path) {
+  lmm_model* m = NULL;
+  CHECK(lmm_model_load_file(db_path, &m) == LMM_OK);
+  if (!m) return;
+  lmm_search_index* index = (lmm_search_index*)1;
+  CHECK_ERROR(lmm_search_index_build(NULL, &index), LMM_ERROR_INVALID_ARGUMENT, "model is null");
+  CHECK(index == NULL);
+  CHECK(lmm_search_index_build(m, &index) == LMM_OK);
+  lmm_character* c = (lmm_character*)1;
+  const float start[3] = {1.0f, 0.0f, -2.0f};
+  CHECK_ERROR(lmm_character_create(m, NULL, LMM_CHARACTER_BASIC, start, 0.0f, &c), LMM_ERROR_INVALID_ARGUMENT,
+              "needs a search index");
+  CHECK(c == NULL);
+  CHECK_ERROR(lmm_character_create(m, NULL, LMM_CHARACTER_LEARNED, start, 0.0f, &c), LMM_ERROR_MISSING_DATA,
+              "stepper");
+  CHECK_ERROR(lmm_character_create(m, index, (lmm_character_mode)5, start, 0.0f, &c), LMM_ERROR_INVALID_ARGUMENT,
+              "unknown mode");
+  lmm_model* other = NULL;
+  CHECK(lmm_model_load_file(db_path, &other) == LMM_OK);
+  CHECK_ERROR(lmm_character_create(other, index, LMM_CHARACTER_BASIC, start, 0.0f, &c), LMM_ERROR_INVALID_ARGUMENT,
+              "another model");
+  lmm_model_free(other);
+  CHECK(lmm_character_create(m, index, LMM_CHARACTER_BASIC, start, 0.0f, &c) == LMM_OK);
+  const uint32_t joints = lmm_model_joint_count(m);
+  lmm_transform* world = (lmm_transform*)calloc(joints, sizeof(lmm_transform));
+  const lmm_pad forward = {0.0f, 1.0f, 0, 0, 0.0f, 1.0f};
+  for (int frame = 0; frame < 30; ++frame) CHECK(lmm_character_tick(c, frame < 10 ? NULL : &forward, 1.0f / 60) == LMM_OK);
+  CHECK(lmm_character_pose(c, world, joints) == LMM_OK);
+  for (uint32_t j = 0; j < joints; ++j) {
+    CHECK(all_finite(world[j].rotation, 4) && all_finite(world[j].position, 3));
+    const float* q = world[j].rotation;
+    CHECK(fabsf(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3] - 1.0f) < 1e-3f);
+  }
+  /* The character stands where it was put (its root near the start, in world space). */
+  CHECK(fabsf(world[0].position[0] - start[0]) < 2.0f && fabsf(world[0].position[2] - start[2]) < 2.0f);
+  CHECK_ERROR(lmm_character_pose(c, world, joints + 1), LMM_ERROR_INVALID_ARGUMENT, "joint_count");
+  CHECK_ERROR(lmm_character_pose(c, NULL, joints), LMM_ERROR_INVALID_ARGUMENT, "array is null");
+  CHECK_ERROR(lmm_character_pose(NULL, world, joints), LMM_ERROR_INVALID_ARGUMENT, "character is null");
+  CHECK_ERROR(lmm_character_tick(NULL, &forward, 0.1f), LMM_ERROR_INVALID_ARGUMENT, "character is null");
+  CHECK(lmm_character_tick(c, &forward, NAN) != LMM_OK);
+  free(world);
+  lmm_character_free(c);
+  lmm_character_free(NULL);
+  lmm_search_index_free(index);
+  lmm_search_index_free(NULL);
+  lmm_model_free(m);
+}
+
 int main(int argc, char** argv) {
   if (argc != 4) {
     fprintf(stderr, "usage: %s DB_MODEL STEPPER_MODEL PROJECTOR_MODEL\n", argv[0]);
@@ -296,6 +381,8 @@ int main(int argc, char** argv) {
   test_loading(argv[1]);
   test_database_model(argv[1]);
   test_stepper_projector(argv[2], argv[3]);
+  test_allocator(argv[1]);
+  test_characters(argv[1]);
   if (failures) {
     fprintf(stderr, "%d checks failed\n", failures);
     return 1;

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdint>
+#include <cstdlib>
 #include <cstring>
 #include <string>
 #include <vector>
@@ -39,8 +40,7 @@ TEST(Engine, VersionMatchesTheHeaders) {
   EXPECT_EQ(v.minor, LMM_VERSION_MINOR);
   EXPECT_EQ(v.patch, LMM_VERSION_PATCH);
   EXPECT_STREQ(version_string(), LMM_VERSION_STRING);
-  EXPECT_EQ(std::to_string(v.major) + "." + std::to_string(v.minor) + "." + std::to_string(v.patch),
-            version_string());
+  EXPECT_EQ(std::to_string(v.major) + "." + std::to_string(v.minor) + "." + std::to_string(v.patch), version_string());
 }
 
 TEST(Engine, AnEmptyModelDescribesNothingAndEveryCallRefusesIt) {
@@ -180,6 +180,98 @@ TEST(Engine, ABorrowedBufferMustBeAlignedAndWhole) {
   auto empty = Model::load_borrowed(Span<const std::uint8_t>());
   ASSERT_FALSE(empty.ok());
   EXPECT_EQ(empty.status().code(), ErrorCode::Truncated);
+}
+
+// An engine's allocator: counts what lmm takes and gives back, and can be made to refuse.
+struct CountingAllocator {
+  std::size_t allocations = 0, deallocations = 0, outstanding_bytes = 0;
+  bool refuse = false;
+  static void* allocate(void* user, std::size_t bytes, std::size_t alignment) {
+    auto* self = static_cast<CountingAllocator*>(user);
+    EXPECT_EQ(bytes % alignment, 0u);
+    if (self->refuse) return nullptr;
+    ++self->allocations;
+    self->outstanding_bytes += bytes;
+    return test_aligned_alloc(alignment, bytes);
+  }
+  static void deallocate(void* user, void* memory, std::size_t bytes) {
+    auto* self = static_cast<CountingAllocator*>(user);
+    ++self->deallocations;
+    self->outstanding_bytes -= bytes;
+    test_aligned_free(memory);
+  }
+  Allocator hook() { return Allocator{allocate, deallocate, this}; }
+  static void* test_aligned_alloc(std::size_t alignment, std::size_t bytes) {
+    // A plain malloc'd block, aligned by hand: what an engine's allocator might do.
+    void* raw = std::malloc(bytes + alignment + sizeof(void*));
+    if (raw == nullptr) return nullptr;
+    const auto base = reinterpret_cast<std::uintptr_t>(raw) + sizeof(void*);
+    auto* aligned = reinterpret_cast<void**>((base + alignment - 1) / alignment * alignment);
+    aligned[-1] = raw;
+    return aligned;
+  }
+  static void test_aligned_free(void* p) { std::free(static_cast<void**>(p)[-1]); }
+};
+
+// Restores the default allocator when a test ends, passed or not.
+struct DefaultAllocatorAfter {
+  ~DefaultAllocatorAfter() { (void)set_allocator(Allocator{}); }
+};
+
+TEST(Engine, LargeBuffersComeFromTheInstalledAllocatorAndGoBackToIt) {
+  DefaultAllocatorAfter restore;
+  CountingAllocator engine;
+  ASSERT_TRUE(set_allocator(engine.hook()).ok());
+  EXPECT_EQ(current_allocator().user, &engine);
+  {
+    auto m = load_spec(small_spec(4, 5, 4, {32}, 40));
+    ASSERT_TRUE(m.ok()) << m.status().message();
+    const std::size_t after_load = engine.allocations;
+    EXPECT_GE(after_load, 2u) << "the file's copy and the repacked weights";
+    EXPECT_GE(engine.outstanding_bytes, m->file_bytes() + m->packed_bytes());
+    Workspace ws(*m, 8);
+    EXPECT_EQ(engine.allocations, after_load + 1);
+    auto index = SearchIndex::build(*m);
+    ASSERT_TRUE(index.ok()) << index.status().message();
+    EXPECT_GT(engine.allocations, after_load + 1);
+    std::vector<float> y(m->pose_size());
+    ASSERT_TRUE(decompress_frame(*m, 3, ws, y).ok());
+
+    // Installing another allocator (here: the default) does not change where this memory goes.
+    ASSERT_TRUE(set_allocator(Allocator{}).ok());
+    EXPECT_EQ(current_allocator().allocate, nullptr);
+  }
+  EXPECT_EQ(engine.deallocations, engine.allocations);
+  EXPECT_EQ(engine.outstanding_bytes, 0u);
+}
+
+TEST(Engine, AnAllocatorThatRefusesMakesCallsFailNotCrash) {
+  DefaultAllocatorAfter restore;
+  const std::vector<std::uint8_t> bytes = tools::serialize(small_spec(5, 4, 3, {16}, 6));
+  auto loaded = Model::load_memory(Span<const std::uint8_t>(bytes.data(), bytes.size()));
+  ASSERT_TRUE(loaded.ok());
+  CountingAllocator engine;
+  engine.refuse = true;
+  ASSERT_TRUE(set_allocator(engine.hook()).ok());
+  auto m = Model::load_memory(Span<const std::uint8_t>(bytes.data(), bytes.size()), {}, "budget.lmm");
+  ASSERT_FALSE(m.ok());
+  EXPECT_EQ(m.status().code(), ErrorCode::IoError);
+  EXPECT_NE(m.status().message().find("out of memory"), std::string::npos) << m.status().message();
+  Workspace ws(*loaded);
+  EXPECT_EQ(ws.max_batch(), 0u);
+  std::vector<float> y(loaded->pose_size());
+  EXPECT_EQ(decompress_frame(*loaded, 0, ws, y).code(), ErrorCode::WorkspaceTooSmall);
+  EXPECT_EQ(engine.allocations, 0u);
+}
+
+TEST(Engine, AnAllocatorNeedsBothFunctions) {
+  DefaultAllocatorAfter restore;
+  CountingAllocator engine;
+  Allocator half = engine.hook();
+  half.deallocate = nullptr;
+  const Status s = set_allocator(half);
+  EXPECT_EQ(s.code(), ErrorCode::InvalidArgument);
+  EXPECT_EQ(current_allocator().allocate, nullptr) << "a refused allocator is not installed";
 }
 
 }  // namespace
