@@ -128,3 +128,12 @@ set_tests_properties(c_api_model PROPERTIES FIXTURES_SETUP c_api_model
 add_test(NAME c_api COMMAND test_c_api ${LMM_C_API_DIR}/db.lmm ${LMM_GOLDEN_DIR}/int8_stepper_32_40_24_32.lmm
                             ${LMM_GOLDEN_DIR}/int8_projector_27_36_20_28_34.lmm)
 set_tests_properties(c_api PROPERTIES FIXTURES_REQUIRED "golden;c_api_model")
+
+# A file name outside ASCII (and outside any Windows ANSI code page) reaches the tool intact: on
+# Windows (the MinGW build, under Wine) the tool reads its command line as UTF-16.
+set(LMM_UNICODE_MODEL "${LMM_C_API_DIR}/модель-模型.lmm")
+add_test(NAME tool_unicode_name_copy COMMAND ${CMAKE_COMMAND} -E copy ${LMM_C_API_DIR}/db.lmm ${LMM_UNICODE_MODEL})
+set_tests_properties(tool_unicode_name_copy PROPERTIES FIXTURES_REQUIRED c_api_model FIXTURES_SETUP unicode_model)
+add_test(NAME tool_unicode_name COMMAND lmm_tool info ${LMM_UNICODE_MODEL})
+set_tests_properties(tool_unicode_name PROPERTIES FIXTURES_REQUIRED unicode_model ENVIRONMENT "LANG=C.UTF-8"
+                                                  PASS_REGULAR_EXPRESSION "format version 1")

@@ -16,6 +16,9 @@ add_executable(lmm_tool lmm_main.cpp info.cpp compare.cpp eval.cpp decompress_bv
   import_holden.cpp)
 set_target_properties(lmm_tool PROPERTIES OUTPUT_NAME lmm)
 target_link_libraries(lmm_tool PRIVATE lmm::internal lmm_writer lmm_measure)
+if(WIN32)
+  target_link_libraries(lmm_tool PRIVATE shell32)  # CommandLineToArgvW: the arguments in UTF-16
+endif()
 # import-holden maps the reference's near-zero stds onto the loader's bounds (lib/format/bounds.h).
 target_include_directories(lmm_tool PRIVATE ${PROJECT_SOURCE_DIR}/lib)
 lmm_warnings(lmm_tool)

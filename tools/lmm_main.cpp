@@ -5,6 +5,12 @@
 #include <string>
 #include <vector>
 
+#if defined(_WIN32)
+#include <windows.h>
+// (windows.h first: shellapi.h needs its types.)
+#include <shellapi.h>
+#endif
+
 #include "commands.h"
 #include "lmm/kernel_path.h"
 #include "lmm/model.h"
@@ -31,6 +37,29 @@ void usage(std::FILE* out) {
   std::fprintf(out, "\nRun 'lmm COMMAND --help' for a command's options.\n");
 }
 
+// The arguments in UTF-8, which the library and the tools take file names in. On Windows the C
+// runtime's argv is in the ANSI code page, which loses any character outside it: read the
+// command line as UTF-16 and convert.
+std::vector<std::string> utf8_arguments(int argc, char** argv) {
+#if defined(_WIN32)
+  int n = 0;
+  LPWSTR* wide = CommandLineToArgvW(GetCommandLineW(), &n);
+  if (wide != nullptr && n == argc) {
+    std::vector<std::string> out;
+    for (int i = 0; i < n; ++i) {
+      const int bytes = WideCharToMultiByte(CP_UTF8, 0, wide[i], -1, nullptr, 0, nullptr, nullptr);
+      std::string s(bytes > 0 ? static_cast<std::size_t>(bytes - 1) : 0, '\0');
+      if (bytes > 1) WideCharToMultiByte(CP_UTF8, 0, wide[i], -1, s.data(), bytes, nullptr, nullptr);
+      out.push_back(std::move(s));
+    }
+    LocalFree(wide);
+    return out;
+  }
+  if (wide != nullptr) LocalFree(wide);
+#endif
+  return std::vector<std::string>(argv, argv + argc);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -38,8 +67,9 @@ int main(int argc, char** argv) {
     usage(stderr);
     return 2;
   }
-  const std::string command = argv[1];
-  std::vector<std::string> args(argv + 2, argv + argc);
+  const std::vector<std::string> all = utf8_arguments(argc, argv);
+  const std::string command = all[1];
+  std::vector<std::string> args(all.begin() + 2, all.end());
   if (command == "--help" || command == "-h" || command == "help") {
     usage(stdout);
     return 0;

@@ -112,6 +112,13 @@ static void engine_deallocate(void* user, void* memory, size_t bytes) {
   free(((void**)memory)[-1]);
 }
 
+static void* refusing_allocate(void* user, size_t bytes, size_t alignment) {
+  (void)user;
+  (void)bytes;
+  (void)alignment;
+  return NULL;
+}
+
 static void test_allocator(const char* path) {
   int tag = 0;
   CHECK(lmm_set_allocator(engine_allocate, engine_deallocate, &tag) == LMM_OK);
@@ -125,6 +132,17 @@ static void test_allocator(const char* path) {
   lmm_model_free(m);
   CHECK(blocks_out == 0);
   CHECK_ERROR(lmm_set_allocator(engine_allocate, NULL, NULL), LMM_ERROR_INVALID_ARGUMENT, "both");
+
+  /* An allocator that refuses: loading and workspaces fail with LMM_ERROR_IO, nothing crashes. */
+  CHECK(lmm_model_load_file(path, &m) == LMM_OK);
+  CHECK(lmm_set_allocator(refusing_allocate, engine_deallocate, NULL) == LMM_OK);
+  lmm_model* none = (lmm_model*)1;
+  CHECK_ERROR(lmm_model_load_file(path, &none), LMM_ERROR_IO, "out of memory");
+  CHECK(none == NULL);
+  CHECK_ERROR(lmm_workspace_create(m, 1, &ws), LMM_ERROR_IO, "out of memory");
+  CHECK(ws == NULL);
+  CHECK(lmm_set_allocator(NULL, NULL, NULL) == LMM_OK);
+  lmm_model_free(m);
 }
 
 static void test_loading(const char* path) {
