@@ -68,7 +68,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   const std::vector<std::string> all = utf8_arguments(argc, argv);
-  const std::string command = all[1];
+  const std::string& command = all[1];
   std::vector<std::string> args(all.begin() + 2, all.end());
   if (command == "--help" || command == "-h" || command == "help") {
     usage(stdout);
