@@ -127,6 +127,16 @@ lmm_error load(const char* call, lmm_model** out, Load&& load_model) noexcept {
   LMM_CATCH_BAD_ALLOC(return fail(LMM_ERROR_IO, "out of memory while loading");)
 }
 
+// From the caller's bytes: copied, or borrowed in place.
+lmm_error load_bytes(const char* call, const void* bytes, std::size_t size, lmm_model** out, bool borrow) noexcept {
+  lmm::Span<const std::uint8_t> span;
+  if (!as_span(static_cast<const std::uint8_t*>(bytes), size, &span)) {
+    if (out) *out = nullptr;
+    return bad_argument(call, "the bytes are null");
+  }
+  return load(call, out, [&] { return borrow ? lmm::Model::load_borrowed(span) : lmm::Model::load_memory(span); });
+}
+
 }  // namespace
 
 extern "C" {
@@ -163,21 +173,11 @@ lmm_error lmm_model_load_file(const char* path, lmm_model** out) {
 }
 
 lmm_error lmm_model_load_memory(const void* bytes, size_t size, lmm_model** out) {
-  lmm::Span<const std::uint8_t> span;
-  if (!as_span(static_cast<const std::uint8_t*>(bytes), size, &span)) {
-    if (out) *out = nullptr;
-    return bad_argument("lmm_model_load_memory", "the bytes are null");
-  }
-  return load("lmm_model_load_memory", out, [&] { return lmm::Model::load_memory(span); });
+  return load_bytes("lmm_model_load_memory", bytes, size, out, false);
 }
 
 lmm_error lmm_model_load_borrowed(const void* bytes, size_t size, lmm_model** out) {
-  lmm::Span<const std::uint8_t> span;
-  if (!as_span(static_cast<const std::uint8_t*>(bytes), size, &span)) {
-    if (out) *out = nullptr;
-    return bad_argument("lmm_model_load_borrowed", "the bytes are null");
-  }
-  return load("lmm_model_load_borrowed", out, [&] { return lmm::Model::load_borrowed(span); });
+  return load_bytes("lmm_model_load_borrowed", bytes, size, out, true);
 }
 
 void lmm_model_free(lmm_model* model) { delete model; }
