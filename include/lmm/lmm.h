@@ -14,4 +14,5 @@
 #include "lmm/search.h"
 #include "lmm/span.h"
 #include "lmm/status.h"
+#include "lmm/version.h"
 #include "lmm/workspace.h"
