@@ -54,16 +54,25 @@ gtest_discover_tests(lmm_tests
 add_subdirectory(fuzz)
 
 # The installed package works from another project (native builds only): examples/consumer, its
-# C++ and C programs, against a static install of this build and against a shared lmm built from
-# these sources (tests/install_consumer.cmake).
+# C++ and C programs, against a static and a shared install (tests/install_consumer.cmake).
 if(NOT CMAKE_CROSSCOMPILING)
   set(LMM_CONSUMER_MODELS ${LMM_GOLDEN_DIR}/int8_decompressor_59_512_338.lmm ${CMAKE_BINARY_DIR}/c_api/db.lmm)
+  # This build's own kind (BUILD_SHARED_LIBS) is installed as it is; the other is built from these
+  # sources.
+  if(BUILD_SHARED_LIBS)
+    set(LMM_THIS_KIND shared)
+  else()
+    set(LMM_THIS_KIND static)
+  endif()
   foreach(kind static shared)
-    if(kind STREQUAL "shared" AND LMM_SANITIZE)
-      continue()  # the sanitizer builds check the static package; the shared one is built plain
+    set(build "")
+    if(kind STREQUAL LMM_THIS_KIND)
+      set(build ${CMAKE_BINARY_DIR})
+    elseif(LMM_SANITIZE)
+      continue()  # the sanitizer builds check their own package; the other kind would be built plain
     endif()
     add_test(NAME install_${kind}_and_consume
-             COMMAND ${CMAKE_COMMAND} -DKIND=${kind} -DBUILD=${CMAKE_BINARY_DIR} -DLMM_SOURCE=${PROJECT_SOURCE_DIR}
+             COMMAND ${CMAKE_COMMAND} -DKIND=${kind} -DBUILD=${build} -DLMM_SOURCE=${PROJECT_SOURCE_DIR}
                      -DEXAMPLE=${PROJECT_SOURCE_DIR}/examples/consumer -DWORK=${CMAKE_BINARY_DIR}/consumer_${kind}
                      "-DMODELS=${LMM_CONSUMER_MODELS}" -DVERSION=${PROJECT_VERSION} -DNM=${CMAKE_NM}
                      -DCXX_COMPILER=${CMAKE_CXX_COMPILER} -DC_COMPILER=${CMAKE_C_COMPILER} -DSANITIZE=${LMM_SANITIZE}

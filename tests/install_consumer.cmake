@@ -1,10 +1,11 @@
 # ctest driver: install lmm into WORK/prefix, then configure, build and run examples/consumer (its
 # C++ and its C program) against the installed package, on each model of MODELS.
-#   KIND=static: install the calling build (BUILD), and check with nm that the archive defines no
-#                FlatBuffers or xsimd symbol (they would collide with an engine's own copies).
-#   KIND=shared: configure and build lmm from LMM_SOURCE with BUILD_SHARED_LIBS=ON first, install
-#                that, and check that the programs load liblmm.so.<SONAME> and that it exports
-#                nothing but lmm's API.
+#   BUILD given: install that build (the calling one, whose library is of kind KIND); otherwise
+#   configure and build lmm of kind KIND from LMM_SOURCE first and install that.
+#   KIND=static: check with nm that the archive defines no FlatBuffers or xsimd symbol (they would
+#                collide with an engine's own copies).
+#   KIND=shared: check that the programs load liblmm.so.<SONAME> and that it exports nothing but
+#                lmm's API.
 # Both: the package's version rule (0.x: a request for 0.1 takes 0.1.z only), the licence.
 cmake_minimum_required(VERSION 3.22)
 file(REMOVE_RECURSE ${WORK})
@@ -23,12 +24,17 @@ if(SANITIZE)  # a sanitized lmm needs a sanitized program around it
             -DCMAKE_EXE_LINKER_FLAGS=-fsanitize=${SANITIZE})
 endif()
 
-if(KIND STREQUAL "shared")
-  run_checked("configuring a shared lmm"
-              ${CMAKE_COMMAND} -S ${LMM_SOURCE} -B ${WORK}/lmm -DBUILD_SHARED_LIBS=ON -DCMAKE_BUILD_TYPE=Release
+if(NOT BUILD)
+  if(KIND STREQUAL "shared")
+    set(shared ON)
+  else()
+    set(shared OFF)
+  endif()
+  run_checked("configuring a ${KIND} lmm"
+              ${CMAKE_COMMAND} -S ${LMM_SOURCE} -B ${WORK}/lmm -DBUILD_SHARED_LIBS=${shared} -DCMAKE_BUILD_TYPE=Release
               -DCMAKE_CXX_COMPILER=${CXX_COMPILER} -DLMM_BUILD_TESTS=OFF -DLMM_BUILD_BENCH=OFF
               -DLMM_BUILD_TOOLS=OFF -DLMM_BUILD_TRAINER=OFF)
-  run_checked("building a shared lmm" ${CMAKE_COMMAND} --build ${WORK}/lmm --parallel 2)
+  run_checked("building a ${KIND} lmm" ${CMAKE_COMMAND} --build ${WORK}/lmm --parallel 2)
   set(BUILD ${WORK}/lmm)
 endif()
 run_checked("installing lmm" ${CMAKE_COMMAND} --install ${BUILD} --prefix ${WORK}/prefix)

@@ -2,8 +2,9 @@
 
 A small binding for the trainer's tests and tools: they can run a model file through the very
 runtime an engine links, instead of a re-implementation. It needs the shared library: $LMM_LIB
-names it; otherwise the build folder's (build/shared/liblmm.so, made with the tests) or the
-system's (ctypes.util.find_library("lmm")) is used.
+names it; otherwise the build folder's (build/shared/liblmm.so, made with the tests, or
+build/lib/liblmm.so in a BUILD_SHARED_LIBS build) or the system's (ctypes.util.find_library("lmm"))
+is used.
 
     with runtime.Model.load("model.lmm") as m:
         y = m.decompress(x, z)
@@ -41,10 +42,12 @@ def _candidates() -> list[str]:
     out = []
     for build in (os.environ.get("LMM_BUILD_DIR"), str(_REPO / "build")):
         if build:
-            for name in ("liblmm.so", "liblmm.dylib", "lmm.dll"):
-                p = Path(build) / "shared" / name
-                if p.exists():
-                    out.append(str(p))
+            # shared/: the binding's copy beside a static lmm; lib/: lmm itself when BUILD_SHARED_LIBS=ON
+            for sub in ("shared", "lib"):
+                for name in ("liblmm.so", "liblmm.dylib", "lmm.dll"):
+                    p = Path(build) / sub / name
+                    if p.exists():
+                        out.append(str(p))
     found = ctypes.util.find_library("lmm")
     if found:
         out.append(found)
