@@ -134,3 +134,9 @@ def test_missing_lafan1_says_where_to_get_it(tmp_path):
     with pytest.raises(UserError) as e:
         data.lafan1_dir(str(tmp_path))
     assert "ubisoft-laforge-animation-dataset" in str(e.value) and "LMM_DATA" in str(e.value)
+
+
+def test_a_mirror_pair_naming_a_missing_joint_is_a_clear_error():
+    cfg = skeleton.SkeletonConfig(source="hero.toml", mirror_pairs=[["LeftHand", "NoSuchJoint"]])
+    with pytest.raises(UserError, match=r"hero.toml: \[mirror\] pairs names joint 'NoSuchJoint'"):
+        skeleton.mirror_map(["Simulation", "Hips", "LeftHand", "RightHand"], cfg)

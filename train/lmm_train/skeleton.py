@@ -149,6 +149,10 @@ def mirror_map(names: list, cfg: SkeletonConfig) -> np.ndarray:
     index = {n: i for i, n in enumerate(names)}
     out = np.arange(len(names))
     for a, b in cfg.mirror_pairs:
+        for name in (a, b):
+            if name not in index:
+                raise UserError(f"{cfg.source}: [mirror] pairs names joint '{name}', which the skeleton does not have "
+                                f"(it has: {', '.join(names)})")
         out[index[a]], out[index[b]] = index[b], index[a]
     explicit = {n for p in cfg.mirror_pairs for n in p}
     for i, n in enumerate(names):
