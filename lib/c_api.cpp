@@ -69,13 +69,22 @@ LMM_SAME(LMM_CHARACTER_LEARNED, lmm::CharacterMode::Learned);
 
 thread_local std::string last_message;
 
-void set_message(const char* text) noexcept {
-  LMM_TRY { last_message = text; }
-  LMM_CATCH_BAD_ALLOC(last_message.clear();)  // no room for the message: the code still tells
+void append(std::string& s, const char* text) { s += text; }
+void append(std::string& s, const std::string& text) { s += text; }
+template <class Number, class = std::enable_if_t<std::is_arithmetic_v<Number>>>
+void append(std::string& s, Number n) {
+  s += std::to_string(n);
 }
 
-lmm_error fail(lmm_error code, const char* text) noexcept {
-  set_message(text);
+// Sets this thread's message to the parts, joined, and returns `code`. With no memory for the
+// message it is left empty: the code still tells.
+template <class... Parts>
+lmm_error fail(lmm_error code, const Parts&... parts) noexcept {
+  LMM_TRY {
+    last_message.clear();
+    (append(last_message, parts), ...);
+  }
+  LMM_CATCH_BAD_ALLOC(last_message.clear();)
   return code;
 }
 
@@ -84,16 +93,11 @@ lmm_error report(const lmm::Status& status) noexcept {
     last_message.clear();  // keeps its capacity: no allocation on the hot path
     return LMM_OK;
   }
-  set_message(status.message().c_str());
-  return static_cast<lmm_error>(status.code());
+  return fail(static_cast<lmm_error>(status.code()), status.message());
 }
 
 lmm_error bad_argument(const char* call, const char* what) noexcept {
-  LMM_TRY {
-    last_message = std::string(call) + ": " + what;
-    return LMM_ERROR_INVALID_ARGUMENT;
-  }
-  LMM_CATCH_BAD_ALLOC(return fail(LMM_ERROR_INVALID_ARGUMENT, what);)
+  return fail(LMM_ERROR_INVALID_ARGUMENT, call, ": ", what);
 }
 
 // A caller's array as a span: null is accepted only with a zero count.
@@ -199,14 +203,9 @@ int lmm_model_has_network(const lmm_model* model, lmm_network network) {
 lmm_error lmm_model_joint(const lmm_model* model, uint32_t joint, const char** name, int32_t* parent, float* offset) {
   if (model == nullptr) return bad_argument("lmm_model_joint", "the model is null");
   const lmm::Skeleton& s = model->model.skeleton();
-  if (joint >= s.joint_count()) {
-    LMM_TRY {
-      last_message = "lmm_model_joint: joint " + std::to_string(joint) + " is past the skeleton's " +
-                     std::to_string(s.joint_count()) + " joints";
-      return LMM_ERROR_OUT_OF_RANGE;
-    }
-    LMM_CATCH_BAD_ALLOC(return fail(LMM_ERROR_OUT_OF_RANGE, "the joint is past the skeleton");)
-  }
+  if (joint >= s.joint_count())
+    return fail(LMM_ERROR_OUT_OF_RANGE, "lmm_model_joint: joint ", joint, " is past the skeleton's ", s.joint_count(),
+                " joints");
   if (name) *name = s.names[joint].c_str();
   if (parent) *parent = s.parents[joint];
   if (offset)
@@ -306,14 +305,9 @@ lmm_error lmm_decode_pose(const lmm_model* model, lmm_workspace* workspace, cons
   lmm::Span<const float> ys;
   if (!as_span(y, y_count, &ys)) return bad_argument(call, "y is null");
   lmm::Pose& pose = workspace->pose;
-  if ((local != nullptr || global != nullptr) && joint_count != pose.joint_count()) {
-    LMM_TRY {
-      last_message = std::string(call) + ": joint_count is " + std::to_string(joint_count) + ", the skeleton has " +
-                     std::to_string(pose.joint_count()) + " joints";
-      return LMM_ERROR_INVALID_ARGUMENT;
-    }
-    LMM_CATCH_BAD_ALLOC(return fail(LMM_ERROR_INVALID_ARGUMENT, "joint_count is not the skeleton's");)
-  }
+  if ((local != nullptr || global != nullptr) && joint_count != pose.joint_count())
+    return fail(LMM_ERROR_INVALID_ARGUMENT, call, ": joint_count is ", joint_count, ", the skeleton has ",
+                pose.joint_count(), " joints");
   const lmm::Status status = lmm::decode_pose(model->model, ys, pose);
   if (!status) return report(status);
   for (std::size_t j = 0; j < pose.joint_count(); ++j) {
