@@ -26,10 +26,20 @@ if(PROJECT_IS_TOP_LEVEL)  # a parent project's BUILD_SHARED_LIBS is its own to s
   option(BUILD_SHARED_LIBS "Build lmm as a shared library" OFF)
 endif()
 option(LMM_NO_EXCEPTIONS "Build the library with -fno-exceptions -fno-rtti" OFF)
+# Only the heap-free micro runtime (lmm_micro, include/lmm/micro.h): for microcontrollers, where
+# the full library's containers, files and threads have no place. The bare-metal toolchains
+# (toolchains/arm-none-eabi-*.cmake) set it, with the tests, tools and trainer off.
+option(LMM_NO_HEAP "Build only the heap-free micro runtime (lmm_micro)" OFF)
 set(LMM_SIMD "AUTO" CACHE STRING "SIMD kernels to compile: AUTO (every instruction set of the target) or NONE (scalar only)")
 set_property(CACHE LMM_SIMD PROPERTY STRINGS AUTO NONE)
 set(LMM_SANITIZE "" CACHE STRING "Sanitizers to build with, e.g. address,undefined")
 option(LMM_FUZZ "Build the libFuzzer harness (clang; ./run fuzz)" OFF)
+
+if(LMM_NO_HEAP)
+  foreach(part TESTS BENCH TOOLS TRAINER)
+    set(LMM_BUILD_${part} OFF)
+  endforeach()
+endif()
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(LmmDependencies)
@@ -78,4 +88,17 @@ if(LMM_BUILD_TESTS)
 endif()
 if(LMM_BUILD_BENCH)
   add_subdirectory(bench)
+endif()
+# The bare-metal test firmware (./run cross cortex-m7): the golden vectors through lmm_micro under
+# qemu-system-arm, when the toolchain says which board and the golden vectors are given.
+if(LMM_NO_HEAP AND LMM_MICRO_BOARD)
+  enable_testing()
+  add_subdirectory(tests/micro)
+endif()
+if(EMSCRIPTEN)
+  # The JS module and its tests under node (toolchains/wasm32-emscripten.cmake). Its CMake files go
+  # to wasm-cmake/: the module's own folder, wasm/, holds only what a page serves.
+  enable_language(C)
+  enable_testing()
+  add_subdirectory(wasm ${CMAKE_BINARY_DIR}/wasm-cmake)
 endif()

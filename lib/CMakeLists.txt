@@ -5,6 +5,26 @@ add_custom_command(
   COMMENT "flatc: generating the C++ reader for schemas/lmm.fbs")
 add_custom_target(lmm_schema_cpp DEPENDS ${LMM_GENERATED_DIR}/lmm_generated.h)
 
+# The micro runtime (include/lmm/micro.h): the heap-free core, alone as lmm_micro for targets
+# without a heap (LMM_NO_HEAP, the bare-metal builds of toolchains/arm-none-eabi-*.cmake), and
+# also compiled into the full library below. It uses no exceptions and no RTTI in any build.
+set(LMM_PRIVATE_NAMESPACES flatbuffers=lmm_private_flatbuffers xsimd=lmm_private_xsimd)
+set(LMM_MICRO_SOURCES format/names.cpp micro/load.cpp micro/run.cpp pose/quat.cpp)
+add_library(lmm_micro STATIC ${LMM_MICRO_SOURCES})
+add_library(lmm::micro ALIAS lmm_micro)
+add_dependencies(lmm_micro lmm_schema_cpp)
+target_include_directories(lmm_micro PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+                                     PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(lmm_micro SYSTEM PRIVATE ${LMM_GENERATED_DIR})
+target_link_libraries(lmm_micro PRIVATE lmm_flatbuffers)
+target_compile_features(lmm_micro PUBLIC cxx_std_17)
+target_compile_definitions(lmm_micro PUBLIC LMM_STATIC PRIVATE LMM_BUILDING ${LMM_PRIVATE_NAMESPACES})
+target_compile_options(lmm_micro PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-ffp-contract=off -fno-exceptions -fno-rtti>)
+lmm_warnings(lmm_micro)
+if(LMM_NO_HEAP)
+  return()  # nothing that needs a heap
+endif()
+
 # The library is compiled once, as objects (position-independent, internals hidden: a shared
 # lmm exports only what include/lmm marks LMM_API), and linked three ways:
 #   lmm           the library engines use and `install` ships: static, or shared when
@@ -16,8 +36,8 @@ add_custom_target(lmm_schema_cpp DEPENDS ${LMM_GENERATED_DIR}/lmm_generated.h)
 # whatever version: a static archive cannot hide its symbols, but it can name them apart. (A
 # macro does not touch #include names, only the code the headers declare.) Everything built
 # against lmm's internals (lmm_internal: tools, tests, benchmarks) uses the same names.
-set(LMM_PRIVATE_NAMESPACES flatbuffers=lmm_private_flatbuffers xsimd=lmm_private_xsimd)
 add_library(lmm_objects OBJECT
+  ${LMM_MICRO_SOURCES}
   c_api.cpp
   util/aligned.cpp
   format/load.cpp
@@ -129,6 +149,7 @@ set(LMM_PROCESSORS_any ".*")
 set(LMM_PROCESSORS_x86 "^(x86_64|AMD64|amd64|i[3-6]86)$")
 set(LMM_PROCESSORS_aarch64 "^(aarch64|arm64|ARM64)$")
 set(LMM_PROCESSORS_arm32 "^arm(v[1-8].*)?$")  # 32-bit only: not arm64
+set(LMM_PROCESSORS_wasm32 "^wasm32$")  # toolchains/wasm32-emscripten.cmake says so (emscripten's own: "x86")
 # The x86 flags per compiler. GCC and Clang, clang-cl included (it takes the -m options as they
 # are), name each extension. MSVC has only /arch: levels and compiles any intrinsic without one;
 # its x64 baseline is SSE2, and xsimd assumes SSE4.2 there (xsimd_config.hpp), so the SSE2 and
@@ -161,7 +182,8 @@ set(LMM_KERNEL_TUS
   "avx512vnni  LMM_HAVE_AVX512VNNI  x86      ${LMM_AVX512VNNI}"
   "neon64      LMM_HAVE_NEON        aarch64"
   "neondot     LMM_HAVE_NEONDOT     aarch64  -march=armv8.2-a+dotprod"
-  "neon        LMM_HAVE_NEON        arm32")  # armv7: only when the target has NEON (below)
+  "neon        LMM_HAVE_NEON        arm32"  # armv7: only when the target has NEON (below)
+  "wasm        LMM_HAVE_WASM        wasm32   -msimd128 -msse4.1")  # SSE4.1 intrinsics onto SIMD128
 
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "${LMM_PROCESSORS_arm32}")
   include(CheckCXXSourceCompiles)

@@ -9,39 +9,12 @@
 #include "kernels/int8_rules.h"
 #include "network.h"
 #include "util/bits.h"
-#include "util/half.h"
 
 namespace lmm {
 
 namespace {
 
 Status bad(ErrorCode code, const std::string& message) { return Status(code, message); }
-
-// Copies database row `frame` of `t` into dst as float.
-void read_row(const detail::TensorView& t, std::uint32_t frame, float* dst) noexcept {
-  const std::size_t base = std::size_t(frame) * t.cols;
-  switch (t.dtype) {
-    case DType::F32: std::memcpy(dst, static_cast<const float*>(t.data) + base, t.cols * sizeof(float)); return;
-    case DType::F16: {
-      const auto* h = static_cast<const std::uint16_t*>(t.data) + base;
-      for (std::uint32_t c = 0; c < t.cols; ++c) dst[c] = detail::half_to_float(h[c]);
-      return;
-    }
-    case DType::I8: {
-      const auto* q = static_cast<const std::int8_t*>(t.data) + base;
-      for (std::uint32_t c = 0; c < t.cols; ++c)
-        dst[c] = (t.offsets ? t.offsets[c] : 0.0f) + t.scales[c] * static_cast<float>(q[c]);
-      return;
-    }
-    case DType::I4: {
-      const auto* q = static_cast<const std::uint8_t*>(t.data) + std::size_t(frame) * ((t.cols + 1) / 2);
-      for (std::uint32_t c = 0; c < t.cols; ++c) {
-        dst[c] = (t.offsets ? t.offsets[c] : 0.0f) + t.scales[c] * static_cast<float>(detail::int4_at(q, c));
-      }
-      return;
-    }
-  }
-}
 
 // Asks the cache for row `frame` of `t`: a batch's frames are random rows of a large database,
 // and fetched a few rows ahead their misses overlap instead of stalling one by one.
@@ -67,7 +40,7 @@ void read_latent(const Model::Impl& m, std::uint32_t frame, float* dst) noexcept
   if (m.db_keys.present())
     detail::keyed_latent(m.db_keys, frame, dst);
   else
-    read_row(m.db_z, frame, dst);
+    detail::read_row(m.db_z, frame, dst);
 }
 
 Status need_latents(const Model::Impl& m) {
@@ -145,7 +118,7 @@ Status decompress_frames(const Model& model, Span<const std::uint32_t> frames, W
           prefetch_row(m.db_x, frames[r + kPrefetchFrames]);
           prefetch_row(m.db_z, frames[r + kPrefetchFrames]);
         }
-        read_row(m.db_x, frames[r], in);
+        detail::read_row(m.db_x, frames[r], in);
         read_latent(m, frames[r], in + xs);
       },
       [&](std::size_t first, std::size_t n, const float* result) {
@@ -183,7 +156,7 @@ Status database_features(const Model& model, std::uint32_t frame, Span<float> x)
   if (!(st = need_database(m, m.db_x, "features x"))) return st;
   if (!(st = check_frame(m, frame))) return st;
   if (!(st = detail::check_size(Span<const float>(x.data(), x.size()), m.x_layout.size, "x"))) return st;
-  read_row(m.db_x, frame, x.data());
+  detail::read_row(m.db_x, frame, x.data());
   return Status::success();
 }
 
@@ -205,7 +178,7 @@ Status lookup_raw_frame(const Model& raw, std::uint32_t frame, Span<float> y) {
   if (!(st = need_database(m, m.db_y, "pose vectors y (is this a raw.lmm file?)"))) return st;
   if (!(st = check_frame(m, frame))) return st;
   if (!(st = detail::check_size(Span<const float>(y.data(), y.size()), m.y_layout.size, "y"))) return st;
-  read_row(m.db_y, frame, y.data());
+  detail::read_row(m.db_y, frame, y.data());
   return Status::success();
 }
 

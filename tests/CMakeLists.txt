@@ -34,6 +34,7 @@ add_executable(lmm_tests
   cpp/test_search.cpp
   cpp/test_engine.cpp
   cpp/test_files.cpp
+  cpp/test_micro.cpp
   cpp/alloc_hook.cpp)
 target_include_directories(lmm_tests PRIVATE cpp)
 target_link_libraries(lmm_tests PRIVATE lmm::internal lmm_writer GTest::gtest_main)

@@ -17,16 +17,6 @@
 
 namespace lmm {
 
-// The newest format this runtime reads; files with a larger format_version are refused.
-// Version 2 added latents at key frames (Database.z_keys); version 1 files read as before.
-constexpr std::uint32_t kFormatVersion = 2;
-
-// How a tensor's values are stored.
-enum class DType { F32, F16, I8, I4 };
-
-// "float32", "float16", "int8", "int4".
-LMM_API const char* dtype_name(DType dtype) noexcept;
-
 namespace detail {
 struct ModelAccess;  // the library's way in (lib/format/model_access.h)
 }  // namespace detail

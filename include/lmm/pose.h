@@ -9,18 +9,11 @@
 #include "lmm/export.h"
 
 #include "lmm/model.h"
+#include "lmm/quat.h"
 #include "lmm/span.h"
 #include "lmm/status.h"
 
 namespace lmm {
-
-struct Vec3 {
-  float x = 0, y = 0, z = 0;
-};
-
-struct Quat {
-  float w = 1, x = 0, y = 0, z = 0;
-};
 
 // Sized once for a skeleton; decode_pose fills it without allocating.
 struct LMM_API Pose {
@@ -46,27 +39,5 @@ LMM_API Status decode_local_pose(const Model& model, Span<const float> y, Pose& 
 
 // Global transforms from the local ones; parents[j] < j.
 LMM_API void forward_kinematics(Span<const int> parents, Pose& pose) noexcept;
-
-// The rotation whose matrix has the given first two columns (row-major 3x2: m00 m01 m10 m11 m20
-// m21), re-orthonormalised by Gram-Schmidt.
-LMM_API Quat quat_from_xform_xy(const float* m) noexcept;
-LMM_API Quat quat_mul(const Quat& a, const Quat& b) noexcept;
-LMM_API Vec3 quat_rotate(const Quat& q, const Vec3& v) noexcept;
-// The inverse rotation of a unit quaternion.
-LMM_API Quat quat_conjugate(const Quat& q) noexcept;
-// q / |q| (the identity for a zero quaternion).
-LMM_API Quat quat_normalised(const Quat& q) noexcept;
-// q or -q, whichever has w >= 0: the same rotation, the shorter way round.
-LMM_API Quat quat_abs(const Quat& q) noexcept;
-// The rotation by |v| radians about v / |v| (a rotation vector, "scaled angle-axis"), and back
-// (quat_to_rotation_vector gives the shorter way round).
-LMM_API Quat quat_from_rotation_vector(const Vec3& v) noexcept;
-LMM_API Vec3 quat_to_rotation_vector(const Quat& q) noexcept;
-
-// Moves a root (position, rotation: character space to world) on by one step of `dt` seconds at
-// `velocity` and `angular_velocity`, both given in the root's own frame (as the pose vector's
-// root_velocity and root_angular_velocity are).
-LMM_API void integrate_root(Vec3& position, Quat& rotation, const Vec3& velocity, const Vec3& angular_velocity,
-                            float dt) noexcept;
 
 }  // namespace lmm

@@ -8,6 +8,7 @@
 #include <utility>
 #include <vector>
 
+#include "format/tensor_view.h"
 #include "kernels/kernels.h"
 #include "kernels/packed.h"
 #include "lmm/model.h"
@@ -17,16 +18,6 @@
 namespace lmm {
 
 namespace detail {
-
-// A per-frame tensor of the database, read in place from the file bytes.
-struct TensorView {
-  DType dtype = DType::F32;
-  std::uint32_t rows = 0, cols = 0;
-  const void* data = nullptr;      // float, uint16 (half) or int8, row-major
-  const float* scales = nullptr;   // per column, quantised dtypes
-  const float* offsets = nullptr;  // per column, may be null
-  bool present() const noexcept { return data != nullptr; }
-};
 
 // The latents at key frames, read in place from the file bytes, with what the loader derives
 // once: every key's frame, which keys end a clip, and each dimension's bit offset in a key.

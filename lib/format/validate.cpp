@@ -60,16 +60,6 @@ Status check_scales(const fb::Tensor* t, std::uint64_t expected, const std::stri
   return check_bounded_vector(t->offsets(), what + " offsets");
 }
 
-std::uint64_t stored_values(const fb::Tensor* t) noexcept {
-  switch (t->dtype()) {
-    case fb::DType_F32: return length(t->f32());
-    case fb::DType_F16: return length(t->f16());
-    case fb::DType_I8:
-    case fb::DType_I4: return length(t->i8());
-  }
-  return 0;
-}
-
 std::uint64_t expected_values(fb::DType dtype, std::uint64_t rows, std::uint64_t cols) noexcept {
   return dtype == fb::DType_I4 ? rows * ((cols + 1) / 2) : rows * cols;
 }

@@ -58,6 +58,9 @@ inline float denormalise(float v, float std, float mean) noexcept {
   return scaled + mean;
 }
 
+// ELU in float32: v above 0, else exp(v) - 1 with libm's exp (the reference's, bit for bit).
+inline float elu(float v) noexcept { return v > 0.0f ? v : std::exp(v) - 1.0f; }
+
 // Column c of a row of packed int4 values.
 inline int int4_at(const std::uint8_t* row, std::uint32_t c) noexcept {
   const int nibble = (c & 1) ? (row[c / 2] >> 4) : (row[c / 2] & 0xF);

@@ -65,19 +65,9 @@ TEST(Golden, DecodePoseMatchesTheTrainersForwardKinematics) {
   Pose pose(m->skeleton());
   for (std::size_t r = 0; r < rows; ++r) {
     ASSERT_TRUE(decode_pose(*m, Span<const float>(y.data() + r * ys, ys), pose).ok());
-    for (std::size_t j = 0; j < joints; ++j) {
-      const float* p = &gpos[(r * joints + j) * 3];
-      EXPECT_NEAR(pose.global_positions[j].x, p[0], 2e-5f);
-      EXPECT_NEAR(pose.global_positions[j].y, p[1], 2e-5f);
-      EXPECT_NEAR(pose.global_positions[j].z, p[2], 2e-5f);
-      Quat q = pose.global_rotations[j];
-      if (q.w < 0) q = Quat{-q.w, -q.x, -q.y, -q.z};
-      const float* e = &grot[(r * joints + j) * 4];
-      EXPECT_NEAR(q.w, e[0], 2e-5f) << "frame " << r << " joint " << j;
-      EXPECT_NEAR(q.x, e[1], 2e-5f);
-      EXPECT_NEAR(q.y, e[2], 2e-5f);
-      EXPECT_NEAR(q.z, e[3], 2e-5f);
-    }
+    for (std::size_t j = 0; j < joints; ++j)
+      test::expect_near_trainer_fk(pose.global_positions[j], pose.global_rotations[j], &gpos[(r * joints + j) * 3],
+                                   &grot[(r * joints + j) * 4], r, j);
   }
 }
 

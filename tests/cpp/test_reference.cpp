@@ -3,39 +3,16 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <fstream>
-#include <sstream>
 
 #include "test_util.h"
 
 using namespace lmm;
 
-namespace {
-
-struct GoldenCase {
-  std::string name, role;
-  std::size_t rows = 0, inputs = 0, outputs = 0;
-};
-
-std::vector<GoldenCase> golden_cases() {
-  std::vector<GoldenCase> cases;
-  std::ifstream index(test::golden_dir() + "/index.txt");
-  std::string line;
-  while (std::getline(index, line)) {
-    std::istringstream s(line);
-    GoldenCase c;
-    if (s >> c.name >> c.role >> c.rows >> c.inputs >> c.outputs) cases.push_back(c);
-  }
-  return cases;
-}
-
-}  // namespace
-
 TEST(Reference, MatchesNumpyOnTrainerWrittenModels) {
   ASSERT_FALSE(test::golden_dir().empty()) << "LMM_GOLDEN_DIR is not set (ctest's golden fixture sets it)";
-  const std::vector<GoldenCase> cases = golden_cases();
+  const std::vector<test::GoldenCase> cases = test::golden_cases();
   ASSERT_GE(cases.size(), 3u) << "no golden cases in " << test::golden_dir();
-  for (const GoldenCase& c : cases) {
+  for (const test::GoldenCase& c : cases) {
     if (c.name.rfind("torch_", 0) == 0) continue;  // PyTorch outputs: test_golden.cpp
     SCOPED_TRACE(c.name);
     NetworkRole role = NetworkRole::Decompressor;

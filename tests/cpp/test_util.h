@@ -1,11 +1,15 @@
 // Helpers shared by the C++ tests: random model specs and loading from bytes.
 #pragma once
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
+#include <fstream>
 #include <random>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -144,10 +148,43 @@ inline Result<Model> load_bytes(const std::vector<std::uint8_t>& bytes, LoadOpti
   return Model::load_memory(Span<const std::uint8_t>(bytes.data(), bytes.size()), options, "test.lmm");
 }
 
+// One case of the golden index (index.txt: name role rows inputs outputs).
+struct GoldenCase {
+  std::string name, role;
+  std::size_t rows = 0, inputs = 0, outputs = 0;
+};
+
 // Directory of the trainer-written golden files (a ctest fixture writes it).
 inline std::string golden_dir() {
   const char* d = std::getenv("LMM_GOLDEN_DIR");
   return d ? std::string(d) : std::string();
+}
+
+// The cases golden_dir()/index.txt lists.
+inline std::vector<GoldenCase> golden_cases() {
+  std::vector<GoldenCase> cases;
+  std::ifstream index(golden_dir() + "/index.txt");
+  std::string line;
+  while (std::getline(index, line)) {
+    std::istringstream s(line);
+    GoldenCase c;
+    if (s >> c.name >> c.role >> c.rows >> c.inputs >> c.outputs) cases.push_back(c);
+  }
+  return cases;
+}
+
+// A decoded joint's global transform against the trainer's forward kinematics (its 3 position and
+// 4 rotation values, w first), within 2e-5; a rotation and its negation are the same rotation.
+inline void expect_near_trainer_fk(const Vec3& position, Quat q, const float* want_position, const float* want_rotation,
+                                   std::size_t frame, std::size_t joint) {
+  EXPECT_NEAR(position.x, want_position[0], 2e-5f) << "frame " << frame << " joint " << joint;
+  EXPECT_NEAR(position.y, want_position[1], 2e-5f) << "frame " << frame << " joint " << joint;
+  EXPECT_NEAR(position.z, want_position[2], 2e-5f) << "frame " << frame << " joint " << joint;
+  if (q.w < 0) q = Quat{-q.w, -q.x, -q.y, -q.z};
+  EXPECT_NEAR(q.w, want_rotation[0], 2e-5f) << "frame " << frame << " joint " << joint;
+  EXPECT_NEAR(q.x, want_rotation[1], 2e-5f) << "frame " << frame << " joint " << joint;
+  EXPECT_NEAR(q.y, want_rotation[2], 2e-5f) << "frame " << frame << " joint " << joint;
+  EXPECT_NEAR(q.z, want_rotation[3], 2e-5f) << "frame " << frame << " joint " << joint;
 }
 
 inline std::vector<float> read_floats(const std::string& path) {

@@ -11,9 +11,11 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <vector>
 
 #include "lmm/lmm.h"
+#include "lmm/micro.h"
 
 namespace {
 
@@ -109,6 +111,40 @@ void run_database(const lmm::Model& m, lmm::Workspace& ws) {
   }
 }
 
+// The micro runtime on the same bytes (in a 4-byte-aligned copy, as a flash array is): its loader
+// must accept whatever the full one did, and what it accepts must run without reading out of
+// bounds, failing with a message or giving finite outputs.
+void run_micro(const std::uint8_t* data, std::size_t size, bool full_loaded) {
+  std::vector<std::uint32_t> words((size + 3) / 4);
+  if (size > 0) std::memcpy(words.data(), data, size);
+  lmm::micro::Model m;
+  const lmm::micro::Error e =
+      lmm::micro::load(lmm::Span<const std::uint8_t>(reinterpret_cast<const std::uint8_t*>(words.data()), size), &m);
+  if (!e.ok()) {
+    if (full_loaded) broken("micro::load refuses what Model::load_memory accepts", lmm::Status(e.code, e.message));
+    return;
+  }
+  std::vector<float> ws(lmm::micro::workspace_floats(m));
+  auto check = [](const char* what, const lmm::micro::Error& r, const std::vector<float>& out) {
+    (void)holds(what, r.ok() ? lmm::Status() : lmm::Status(r.code, r.message), out);
+  };
+  for (int role = 0; role < lmm::kNetworkRoleCount; ++role) {
+    if (!m.has(static_cast<lmm::NetworkRole>(role))) continue;
+    const lmm::micro::NetworkShape shape = lmm::micro::network_shape(m, static_cast<lmm::NetworkRole>(role));
+    std::vector<float> in(shape.inputs, 0.0f), out(shape.outputs);
+    check("micro::evaluate", lmm::micro::evaluate(m, static_cast<lmm::NetworkRole>(role), in, out, ws), out);
+  }
+  std::vector<lmm::micro::Transform> joints(m.joint_count);
+  std::vector<float> y(m.pose_size, 0.0f);
+  (void)lmm::micro::decode_pose(m, y, joints);
+  if (!m.has(lmm::NetworkRole::Decompressor) || m.frames == 0) return;
+  for (std::uint32_t f : {0u, m.frames / 2, m.frames - 1, m.frames}) {
+    const lmm::micro::Error r = lmm::micro::decompress_frame(m, f, y, ws);
+    check("micro::decompress_frame", r, y);
+    if (r.ok()) (void)lmm::micro::decode_pose(m, y, joints);
+  }
+}
+
 }  // namespace
 
 // Inputs that loaded as models, for replay_main.cpp (which checks that the seeds all do).
@@ -118,6 +154,7 @@ std::size_t lmm_fuzz_loaded = 0;
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   auto model = lmm::Model::load_memory(lmm::Span<const std::uint8_t>(data, size), {}, "fuzz");
+  run_micro(data, size, model.ok());
   if (!model) {
     (void)holds("load_memory", model.status(), {});
     return 0;
