@@ -12,6 +12,7 @@
 #include "lmm/allocator.h"
 #include "lmm/character.h"
 #include "lmm/decompress.h"
+#include "lmm/kernel_path.h"
 #include "lmm/matching.h"
 #include "lmm/model.h"
 #include "lmm/pose.h"
@@ -132,13 +133,17 @@ lmm_error load(const char* call, lmm_model** out, Load&& load_model) noexcept {
 }
 
 // From the caller's bytes: copied, or borrowed in place.
-lmm_error load_bytes(const char* call, const void* bytes, std::size_t size, lmm_model** out, bool borrow) noexcept {
+lmm_error load_bytes(const char* call, const void* bytes, std::size_t size, lmm_model** out, bool borrow,
+                     const char* name = nullptr) noexcept {
   lmm::Span<const std::uint8_t> span;
   if (!as_span(static_cast<const std::uint8_t*>(bytes), size, &span)) {
     if (out) *out = nullptr;
     return bad_argument(call, "the bytes are null");
   }
-  return load(call, out, [&] { return borrow ? lmm::Model::load_borrowed(span) : lmm::Model::load_memory(span); });
+  return load(call, out, [&] {
+    if (borrow) return lmm::Model::load_borrowed(span);
+    return name ? lmm::Model::load_memory(span, {}, name) : lmm::Model::load_memory(span);
+  });
 }
 
 }  // namespace
@@ -154,6 +159,8 @@ const char* lmm_version(int* major, int* minor, int* patch) {
 }
 
 uint32_t lmm_format_version(void) { return lmm::kFormatVersion; }
+
+const char* lmm_default_kernel_path(void) { return lmm::kernel_path_name(lmm::default_kernel_path()); }
 
 const char* lmm_error_name(lmm_error error) {
   if (error < LMM_OK || error > LMM_ERROR_NON_FINITE) return "unknown";
@@ -178,6 +185,10 @@ lmm_error lmm_model_load_file(const char* path, lmm_model** out) {
 
 lmm_error lmm_model_load_memory(const void* bytes, size_t size, lmm_model** out) {
   return load_bytes("lmm_model_load_memory", bytes, size, out, false);
+}
+
+lmm_error lmm_model_load_memory_named(const void* bytes, size_t size, const char* name, lmm_model** out) {
+  return load_bytes("lmm_model_load_memory_named", bytes, size, out, false, name);
 }
 
 lmm_error lmm_model_load_borrowed(const void* bytes, size_t size, lmm_model** out) {
@@ -273,6 +284,27 @@ lmm_error lmm_decompress_frames(const lmm_model* model, lmm_workspace* workspace
   lmm::Span<float> ys;
   if (!as_span(frames, frame_count, &fs) || !as_span(y, y_count, &ys)) return bad_argument(call, "an array is null");
   return report(lmm::decompress_frames(model->model, fs, workspace->workspace, ys));
+}
+
+lmm_error lmm_lookup_raw_frame(const lmm_model* model, uint32_t frame, float* y, size_t y_count) {
+  const char* call = "lmm_lookup_raw_frame";
+  if (model == nullptr) return bad_argument(call, "the model is null");
+  lmm::Span<float> ys;
+  if (!as_span(y, y_count, &ys)) return bad_argument(call, "y is null");
+  return report(lmm::lookup_raw_frame(model->model, frame, ys));
+}
+
+lmm_error lmm_evaluate_network(const lmm_model* model, lmm_workspace* workspace, lmm_network network,
+                               const float* input, size_t input_count, float* output, size_t output_count) {
+  const char* call = "lmm_evaluate_network";
+  if (lmm_error e = check_pair(call, model, workspace)) return e;
+  if (network < LMM_NETWORK_COMPRESSOR || network > LMM_NETWORK_PROJECTOR) return bad_argument(call, "unknown network");
+  lmm::Span<const float> in;
+  lmm::Span<float> out;
+  if (!as_span(input, input_count, &in) || !as_span(output, output_count, &out))
+    return bad_argument(call, "an array is null");
+  return report(
+      lmm::evaluate_network(model->model, static_cast<lmm::NetworkRole>(network), in, workspace->workspace, out));
 }
 
 lmm_error lmm_step(const lmm_model* model, lmm_workspace* workspace, const float* x, size_t x_count, const float* z,

@@ -22,6 +22,7 @@ enum class KernelPath : int {
   AVX512VNNI = 7,  // AVX-512 + VNNI (int8 vpdpbusd on 512-bit registers)
   NEON = 8,        // armv7 NEON or aarch64 Advanced SIMD
   NEONDOT = 9,     // aarch64 with the dot-product extension (int8 sdot)
+  WASM = 10,       // WebAssembly SIMD128 (emscripten)
 };
 
 // The path's lower-case name: "scalar", "sse2", "sse4.1", "avx2", ..., or "auto"; "unknown" for a

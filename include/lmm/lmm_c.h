@@ -65,6 +65,9 @@ typedef struct lmm_transform {
 LMM_API const char* lmm_version(int* major, int* minor, int* patch);
 // The newest model format version this runtime reads (not the library's version).
 LMM_API uint32_t lmm_format_version(void);
+// The name of the kernel path models load with: the best one this build and CPU run, or the one
+// the LMM_ARCH environment variable names ("scalar", "sse2", ..., "neon", "wasm"; lmm/kernel_path.h).
+LMM_API const char* lmm_default_kernel_path(void);
 // "ok", "io_error", ...: the name of an error code ("unknown" for a value that is none).
 LMM_API const char* lmm_error_name(lmm_error error);
 // Why this thread's last call failed ("" after a call that succeeded). Valid until the thread's
@@ -83,6 +86,9 @@ LMM_API lmm_error lmm_set_allocator(void* (*allocate)(void* user, size_t bytes, 
 LMM_API lmm_error lmm_model_load_file(const char* path, lmm_model** out);
 // Loads a model from `size` bytes, copied: the caller's buffer may be freed afterwards.
 LMM_API lmm_error lmm_model_load_memory(const void* bytes, size_t size, lmm_model** out);
+// lmm_model_load_memory, with `name` (UTF-8; null: "<memory>") naming the model in its messages
+// (a file name, a URL: what the bytes came from).
+LMM_API lmm_error lmm_model_load_memory_named(const void* bytes, size_t size, const char* name, lmm_model** out);
 // Loads a model from `size` bytes without copying them: the buffer must start on a 64-byte
 // boundary and stay alive and unchanged until lmm_model_free.
 LMM_API lmm_error lmm_model_load_borrowed(const void* bytes, size_t size, lmm_model** out);
@@ -123,6 +129,13 @@ LMM_API lmm_error lmm_decompress_batch(const lmm_model* model, lmm_workspace* wo
 // The database frames given, at once: y is frame_count x pose_size.
 LMM_API lmm_error lmm_decompress_frames(const lmm_model* model, lmm_workspace* workspace, const uint32_t* frames,
                                         size_t frame_count, float* y, size_t y_count);
+// y = frame `frame` of a raw pose database (a raw.lmm-style model with poses y stored), as
+// stored: the baseline lookup (lmm::lookup_raw_frame); the workspace is not needed.
+LMM_API lmm_error lmm_lookup_raw_frame(const lmm_model* model, uint32_t frame, float* y, size_t y_count);
+// output = the network `network` of the model on `input`, each in the network's own units and
+// sizes (lmm::evaluate_network): the compressor's pose -> latent too, which no other call runs.
+LMM_API lmm_error lmm_evaluate_network(const lmm_model* model, lmm_workspace* workspace, lmm_network network,
+                                       const float* input, size_t input_count, float* output, size_t output_count);
 // (x_next, z_next) = Stepper(x, z): one frame on (lmm::step).
 LMM_API lmm_error lmm_step(const lmm_model* model, lmm_workspace* workspace, const float* x, size_t x_count,
                            const float* z, size_t z_count, float* x_next, size_t x_next_count, float* z_next,

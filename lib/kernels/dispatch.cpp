@@ -118,6 +118,9 @@ bool runs_avx512() noexcept { return cpu().avx512; }
 bool runs_avx512vnni() noexcept { return cpu().avx512vnni; }
 bool runs_neon() noexcept { return cpu().neon; }
 bool runs_neondot() noexcept { return cpu().neondot; }
+// An engine without SIMD128 refuses a module with any SIMD128 instruction in it, whole: where this
+// runs, so do they (the build without them is LMM_SIMD=NONE).
+bool runs_wasm() noexcept { return true; }
 
 // LMM_ENABLED(M) is 1 when the macro M is defined to 1 (as -DM defines it), else 0, and can sit
 // inside another macro's expansion, where #ifdef cannot.

@@ -83,6 +83,7 @@ static void test_version(void) {
   CHECK(major == LMM_VERSION_MAJOR && minor == LMM_VERSION_MINOR && patch == LMM_VERSION_PATCH);
   CHECK(lmm_version(NULL, NULL, NULL) == s);
   CHECK(lmm_format_version() >= 2);
+  CHECK(lmm_default_kernel_path() != NULL && strcmp(lmm_default_kernel_path(), "unknown") != 0);
   CHECK(strcmp(lmm_error_name(LMM_OK), "ok") == 0);
   CHECK(strcmp(lmm_error_name(LMM_ERROR_TRUNCATED), "truncated") == 0);
   CHECK(strcmp(lmm_error_name(LMM_ERROR_NON_FINITE), "non_finite") == 0);
@@ -112,12 +113,14 @@ static void engine_deallocate(void* user, void* memory, size_t bytes) {
   free(((void**)memory)[-1]);
 }
 
+#ifndef LMM_TEST_NO_EXCEPTIONS /* see test_allocator */
 static void* refusing_allocate(void* user, size_t bytes, size_t alignment) {
   (void)user;
   (void)bytes;
   (void)alignment;
   return NULL;
 }
+#endif
 
 static void test_allocator(const char* path) {
   int tag = 0;
@@ -133,7 +136,10 @@ static void test_allocator(const char* path) {
   CHECK(blocks_out == 0);
   CHECK_ERROR(lmm_set_allocator(engine_allocate, NULL, NULL), LMM_ERROR_INVALID_ARGUMENT, "both");
 
-  /* An allocator that refuses: loading and workspaces fail with LMM_ERROR_IO, nothing crashes. */
+  /* An allocator that refuses: loading and workspaces fail with LMM_ERROR_IO, nothing crashes.
+   * Not against a library built without exceptions (LMM_NO_EXCEPTIONS, as the WebAssembly one is):
+   * there a container that cannot allocate ends the program, as documented. */
+#ifndef LMM_TEST_NO_EXCEPTIONS
   CHECK(lmm_model_load_file(path, &m) == LMM_OK);
   CHECK(lmm_set_allocator(refusing_allocate, engine_deallocate, NULL) == LMM_OK);
   lmm_model* none = (lmm_model*)1;
@@ -143,6 +149,7 @@ static void test_allocator(const char* path) {
   CHECK(ws == NULL);
   CHECK(lmm_set_allocator(NULL, NULL, NULL) == LMM_OK);
   lmm_model_free(m);
+#endif
 }
 
 static void test_loading(const char* path) {
@@ -167,6 +174,10 @@ static void test_loading(const char* path) {
   CHECK_ERROR(lmm_model_load_memory(wrong, size, &m), LMM_ERROR_WRONG_IDENTIFIER, "not an lmm model");
   free(wrong);
 
+  CHECK_ERROR(lmm_model_load_memory_named(bytes, size - 1, "walk.lmm", &m), LMM_ERROR_TRUNCATED, "walk.lmm: truncated");
+  CHECK_ERROR(lmm_model_load_memory_named(bytes, 11, NULL, &m), LMM_ERROR_TRUNCATED, "<memory>");
+  CHECK(lmm_model_load_memory_named(bytes, size, "walk.lmm", &m) == LMM_OK);
+  lmm_model_free(m);
   CHECK(lmm_model_load_memory(bytes, size, &m) == LMM_OK);
   CHECK(strcmp(lmm_last_error_message(), "") == 0);
   CHECK(m != NULL && lmm_model_pose_size(m) > 0);
@@ -261,6 +272,33 @@ static void test_database_model(const char* path) {
   CHECK_ERROR(lmm_decompress_frame(m, ws, 0, NULL, ny), LMM_ERROR_INVALID_ARGUMENT, "y is null");
   CHECK_ERROR(lmm_decompress_frames(m, ws, picks, 3, y2, 2 * ny), LMM_ERROR_INVALID_ARGUMENT, "");
   CHECK_ERROR(lmm_decompress_frames(m, ws, NULL, 3, y2, 3 * ny), LMM_ERROR_INVALID_ARGUMENT, "array is null");
+
+  /* The raw lookup (this model stores y too), and a network through evaluate_network: the
+   * decompressor on (x, z) is lmm_decompress. */
+  CHECK(lmm_lookup_raw_frame(m, frames - 1, y, ny) == LMM_OK);
+  CHECK(all_finite(y, ny));
+  CHECK(lmm_lookup_raw_frame(m, frames - 1, y2, ny) == LMM_OK && memcmp(y, y2, ny * sizeof(float)) == 0);
+  CHECK_ERROR(lmm_lookup_raw_frame(m, frames, y, ny), LMM_ERROR_OUT_OF_RANGE, "");
+  CHECK_ERROR(lmm_lookup_raw_frame(m, 0, y, ny - 1), LMM_ERROR_INVALID_ARGUMENT, "");
+  CHECK_ERROR(lmm_lookup_raw_frame(m, 0, NULL, ny), LMM_ERROR_INVALID_ARGUMENT, "y is null");
+  CHECK_ERROR(lmm_lookup_raw_frame(NULL, 0, y, ny), LMM_ERROR_INVALID_ARGUMENT, "model is null");
+  {
+    float* xz = (float*)calloc(nx + nz, sizeof(float));
+    memcpy(xz, x, nx * sizeof(float));
+    memcpy(xz + nx, z, nz * sizeof(float));
+    CHECK(lmm_decompress(m, ws, x, nx, z, nz, y, ny) == LMM_OK);
+    CHECK(lmm_evaluate_network(m, ws, LMM_NETWORK_DECOMPRESSOR, xz, nx + nz, y2, ny) == LMM_OK);
+    for (size_t i = 0; i < ny; ++i) CHECK(fabsf(y[i] - y2[i]) <= 1e-5f * (1.0f + fabsf(y[i])));
+    CHECK_ERROR(lmm_evaluate_network(m, ws, LMM_NETWORK_DECOMPRESSOR, xz, nx + nz - 1, y2, ny),
+                LMM_ERROR_INVALID_ARGUMENT, "");
+    CHECK_ERROR(lmm_evaluate_network(m, ws, (lmm_network)9, xz, nx + nz, y2, ny), LMM_ERROR_INVALID_ARGUMENT,
+                "unknown network");
+    CHECK_ERROR(lmm_evaluate_network(m, ws, LMM_NETWORK_STEPPER, xz, nx + nz, y2, nx + nz), LMM_ERROR_MISSING_DATA,
+                "");
+    CHECK_ERROR(lmm_evaluate_network(m, NULL, LMM_NETWORK_DECOMPRESSOR, xz, nx + nz, y2, ny),
+                LMM_ERROR_INVALID_ARGUMENT, "workspace is null");
+    free(xz);
+  }
 
   /* Decoding: local and global transforms, global checked by forward kinematics here. */
   lmm_transform* local = (lmm_transform*)calloc(joints, sizeof(lmm_transform));
