@@ -109,7 +109,9 @@ Status check_tensor(const fb::Tensor* t, const std::string& what, std::uint64_t 
       const bool per_row = t->scale_axis() == fb::ScaleAxis_Row;
       if (is_weight && !per_row) return invalid(what, ": weight scales must be per output row");
       if (is_weight && t->offsets()) return invalid(what, ": weights are symmetric and take no offsets");
-      if (!is_weight && per_row) return invalid(what, ": database scales must be per column");
+      // An unknown axis is a corrupt file, not a column (the micro loader refuses it too).
+      if (!is_weight && t->scale_axis() != fb::ScaleAxis_Column)
+        return invalid(what, ": database scales must be per column (scale_axis is ", int(t->scale_axis()), ")");
       if (is_weight) {
         for (std::uint64_t i = 0; i < expected; ++i)
           if (t->i8()->Get(static_cast<flatbuffers::uoffset_t>(i)) < -kInt8Max)
