@@ -9,7 +9,8 @@
 // Environment: LMM_BUILD_DIR (default build/), LMM_BIN (default $LMM_BUILD_DIR/tools/lmm),
 // LMM_WASM_DIR (default $LMM_BUILD_DIR-wasm/wasm), LMM_DATA (default ../shared/mocap),
 // LMM_CHROMIUM (default /usr/bin/chromium), PY (default /usr/bin/python3), LMM_VIEW_TAKES
-// (default two LaFAN1 takes), LMM_VIEW_SCREENSHOT (default $LMM_BUILD_DIR/view/screenshot.png).
+// (default two LaFAN1 takes), LMM_VIEW_SCREENSHOT (default $LMM_BUILD_DIR/view/screenshot.png),
+// LMM_VIEW_MODEL and LMM_VIEW_RAW (both: test that pair instead of training one).
 import assert from 'node:assert/strict';
 import { execFileSync, spawnSync } from 'node:child_process';
 import { existsSync, mkdirSync, mkdtempSync, readFileSync, rmSync } from 'node:fs';
@@ -56,8 +57,14 @@ function trainer(...args) {
   return (Date.now() - t0) / 1000;
 }
 
+// LMM_VIEW_MODEL and LMM_VIEW_RAW: an existing pair (./run demo's build/demo/model.lmm and raw.lmm)
+// instead of the small model the test trains.
+const GIVEN = process.env.LMM_VIEW_MODEL && process.env.LMM_VIEW_RAW;
+const MODEL = GIVEN ? resolve(process.env.LMM_VIEW_MODEL) : join(WORK, 'model.lmm');
+const RAW = GIVEN ? resolve(process.env.LMM_VIEW_RAW) : join(WORK, 'raw.lmm');
+
 before(async () => {
-  for (const take of TAKES)
+  for (const take of GIVEN ? [] : TAKES)
     if (!existsSync(join(DATA, take)))
       throw new Error(`no ${join(DATA, take)}: the viewer's test trains on LaFAN1. Get it from ` +
         'https://github.com/ubisoft/ubisoft-laforge-animation-dataset (unzip lafan1.zip into ' +
@@ -67,24 +74,29 @@ before(async () => {
     if (!existsSync(path)) throw new Error(`no ${what} at ${path}: ${how} builds it (./run view --test does both)`);
   if (!existsSync(CHROMIUM)) throw new Error(`no ${CHROMIUM}: apt-get install chromium (or set LMM_CHROMIUM)`);
 
-  // A demo-shaped model (27 + 32 -> 512 -> 338) on 1,392 frames of two takes: seconds, not minutes.
-  rmSync(WORK, { recursive: true, force: true });
-  mkdirSync(WORK, { recursive: true });
-  const db = join(WORK, 'db.npz');
-  const times = [
-    trainer('database', ...TAKES, '--max-frames', '450', '--out', db),
-    trainer('fit', db, '--out', join(WORK, 'fit'), '--iterations', '800', '--latent', '32', '--compressor', '256,256',
-      '--decompressor', '512', '--batch', '16', '--decay-every', '100', '--hard-every', '400',
-      '--checkpoint-every', '800', '--no-plot'),
-    trainer('export', db, join(WORK, 'fit'), '--out', WORK),
-  ];
-  console.log(`# test model: database ${times[0]} s, fit ${times[1]} s, export ${times[2]} s`);
+  if (GIVEN) {
+    for (const path of [MODEL, RAW]) if (!existsSync(path)) throw new Error(`no ${path} (LMM_VIEW_MODEL, LMM_VIEW_RAW)`);
+    console.log(`# given pair: ${MODEL}, ${RAW}`);
+  } else {
+    // A demo-shaped model (27 + 32 -> 512 -> 338) on 1,392 frames of two takes: seconds, not minutes.
+    rmSync(WORK, { recursive: true, force: true });
+    mkdirSync(WORK, { recursive: true });
+    const db = join(WORK, 'db.npz');
+    const times = [
+      trainer('database', ...TAKES, '--max-frames', '450', '--out', db),
+      trainer('fit', db, '--out', join(WORK, 'fit'), '--iterations', '800', '--latent', '32', '--compressor',
+        '256,256', '--decompressor', '512', '--batch', '16', '--decay-every', '100', '--hard-every', '400',
+        '--checkpoint-every', '800', '--no-plot'),
+      trainer('export', db, join(WORK, 'fit'), '--out', WORK),
+    ];
+    console.log(`# test model: database ${times[0]} s, fit ${times[1]} s, export ${times[2]} s`);
+  }
 
   // lmm compare's figures, every frame in its worst-frames list (largest first): on this machine's
   // best kernel path, and on the scalar one (LMM_ARCH=scalar), whose sums run in the order of the
   // WASM build's (SIMD128 or scalar), so that every figure must be bit-equal to the page's.
   const runCompare = (arch) => JSON.parse(execFileSync(LMM,
-    ['compare', join(WORK, 'model.lmm'), join(WORK, 'raw.lmm'), '--json', '--worst', '1000000'],
+    ['compare', MODEL, RAW, '--json', '--worst', '1000000'],
     { encoding: 'utf8', maxBuffer: 1 << 28, env: { ...process.env, LMM_ARCH: arch } }));
   compare = runCompare('auto');
   scalar = runCompare('scalar');
@@ -93,7 +105,7 @@ before(async () => {
 
   await buildView({ out: PAGE, wasm: WASM });
   ({ server, url } = await startServer({
-    root: PAGE, model: join(WORK, 'model.lmm'), raw: join(WORK, 'raw.lmm'), port: 0,
+    root: PAGE, model: MODEL, raw: RAW, port: 0,
   }));
   profile = mkdtempSync(join(tmpdir(), 'lmm-view-chromium-'));
   context = await chromium.launchPersistentContext(profile, {
@@ -219,7 +231,7 @@ test('play advances at the fps, pause stops; overlay and side by side toggle', a
 
 test('a pair picked with the file input loads (either order)', async () => {
   const loads = await view(() => window.lmmView.loads);
-  await page.setInputFiles('#file-input', [join(WORK, 'raw.lmm'), join(WORK, 'model.lmm')]);
+  await page.setInputFiles('#file-input', [RAW, MODEL]);
   await page.waitForFunction((n) => (window.lmmView.ready && window.lmmView.loads > n) || window.lmmView.error, loads,
     { timeout: 120000 });
   assert.equal(await view(() => window.lmmView.error), null);
@@ -261,7 +273,7 @@ test('the screenshot of the worst frame shows both skeletons', async () => {
 });
 
 test('a missing model file is an error that names it and ./run demo', async () => {
-  await assert.rejects(startServer({ root: PAGE, model: join(WORK, 'nope.lmm'), raw: join(WORK, 'raw.lmm'), port: 0 }),
+  await assert.rejects(startServer({ root: PAGE, model: join(WORK, 'nope.lmm'), raw: RAW, port: 0 }),
     (e) => e.message.includes(join(WORK, 'nope.lmm')) && e.message.includes('./run demo'));
   const r = spawnSync(join(ROOT, 'run'), ['view', '--model', join(WORK, 'nope.lmm'), '--no-open'],
     { encoding: 'utf8' });
