@@ -22,6 +22,8 @@ CXX_SUFFIXES = (".cpp", ".h", ".hpp")
 # Written by programs, not people (bench/report.py's JSON): the whitespace rules do not apply.
 GENERATED = ("bench/results/",)
 BINARY_SUFFIXES = (".png",)
+# The fuzzer's regression inputs are model files, broken ones: bytes, not text (their README is text).
+BINARY_DIRS = ("tests/fuzz/regressions/",)
 
 
 def tracked() -> list[str]:
@@ -34,6 +36,8 @@ def whitespace(files: list[str], fix: bool) -> list[str]:
     problems = []
     for path in files:
         if path.startswith(GENERATED) or path.endswith(BINARY_SUFFIXES):
+            continue
+        if path.startswith(BINARY_DIRS) and not path.endswith(".md"):
             continue
         text = (ROOT / path).read_text(encoding="utf-8")
         lines = text.split("\n")
