@@ -71,8 +71,11 @@ def cmd_database(args) -> int:
         raise UserError(f"--out {args.out} is a folder: give the .npz file to write")
     fps = None if args.fps == "native" else args.fps
     t = time.time()
+    from . import bvhcache
+    cache = None if args.no_cache else Path(args.cache) if args.cache else bvhcache.default_dir()
+    jobs = args.jobs or database.default_jobs()
     db = database.build([str(f) for f in files], cfg, target_fps=fps, mirror=args.mirror, trim=not args.no_trim,
-                        max_frames=args.max_frames, log=_log)
+                        max_frames=args.max_frames, log=_log, jobs=jobs, cache=cache)
     if not np.all(np.isfinite(db.x)) or not np.all(np.isfinite(db.y)):
         raise UserError("the database has NaN or infinite values (a degenerate clip?)")
     db.save(args.out)
@@ -504,6 +507,11 @@ def _add_database(sub) -> None:
     d.add_argument("--mirror", action="store_true", help="add left/right mirrored copies")
     d.add_argument("--no-trim", action="store_true", help="keep leading/trailing T-poses")
     d.add_argument("--max-frames", type=argtypes.positive_int, help="read at most this many frames per file")
+    d.add_argument("--jobs", type=argtypes.positive_int,
+                   help="worker processes for the files after the first (default: the CPUs this process may use)")
+    d.add_argument("--cache", help="folder of parsed takes, so that a rebuild with other options parses nothing "
+                                   "(default $LMM_CACHE, else ~/.cache/lmm/bvh)")
+    d.add_argument("--no-cache", action="store_true", help="parse every file, and store nothing")
     d.set_defaults(func=cmd_database)
 
 

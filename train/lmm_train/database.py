@@ -2,18 +2,25 @@
 clip boundaries. The pipeline: read each take, keep the hips and what is below them, check every
 file has the first file's skeleton, trim T-poses (tpose), resample (signals), add mirrored copies
 (mirror), place the simulation bone (simbone), compute x and y (features); then concatenate the
-clips. Follows the reference implementation's generate_database.py, generalised to any skeleton
+clips. The files after the first run in worker processes (the first gives the skeleton the others
+must have); each file's clips go to a temporary folder as they are made, and the database's arrays
+are filled from there one clip at a time, so that no take is held twice. Parsed takes are cached
+(bvhcache). Follows the reference implementation's generate_database.py, generalised to any skeleton
 (see simbone for the one deliberate difference)."""
 from __future__ import annotations
 
+import multiprocessing
+import os
+import tempfile
 import time
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
 from . import bvh as bvhio
-from . import quat
+from . import bvhcache, quat
 from .errors import UserError
 from .features import clip_features_and_pose
 from .mirror import mirror_clip, mirror_reflections
@@ -118,11 +125,12 @@ class Take:
     frames: int                       # in the file
 
 
-def read_take(path, cfg: SkeletonConfig, max_frames: int | None = None) -> Take:
-    """Reads a BVH file and keeps the hips and everything below them; joints above (a ground-level
-    root such as Bandai-Namco's joint_Root) fold into the hips' world transform."""
+def read_take(path, cfg: SkeletonConfig, max_frames: int | None = None, cache: Path | None = None) -> Take:
+    """Reads a BVH file (through the parse cache when `cache` is a folder) and keeps the hips and
+    everything below them; joints above (a ground-level root such as Bandai-Namco's joint_Root)
+    fold into the hips' world transform."""
     try:
-        b = bvhio.load(path, max_frames=max_frames)
+        b, _ = bvhcache.load(path, max_frames=max_frames, cache=cache)
     except bvhio.BVHError as e:
         raise UserError(str(e)) from None
     roles = detect_roles(b.names, cfg, str(path))
@@ -194,11 +202,11 @@ def clip_data(name: str, take: Take, lrot: np.ndarray, lpos: np.ndarray, fps: fl
 
 
 def process_file(path, cfg: SkeletonConfig, target_fps: float | None, mirror: bool, trim: bool,
-                 reference: dict | None, max_frames: int | None = None) -> tuple:
+                 reference: dict | None, max_frames: int | None = None, cache: Path | None = None) -> tuple:
     """Returns (clips, skeleton dict). `reference` is the first file's skeleton, to compare with;
     its mirror reflections (chosen on the first file) serve every file, so all clips of a database
     mirror alike."""
-    take = read_take(path, cfg, max_frames)
+    take = read_take(path, cfg, max_frames, cache)
     if reference is not None:
         check_skeleton(path, take, reference)
     skel = {"names": take.names, "parents": take.parents, "offsets": take.offsets, "roles": take.roles,
@@ -220,31 +228,83 @@ def process_file(path, cfg: SkeletonConfig, target_fps: float | None, mirror: bo
     return clips, skel
 
 
+def _build_file(index: int, path, cfg: SkeletonConfig, target_fps: float | None, mirror: bool, trim: bool,
+                reference: dict | None, max_frames: int | None, cache: Path | None, folder: str) -> dict:
+    """One file's clips, written to `folder` as .npy files (what a worker process returns is only
+    their names and sizes), and its skeleton."""
+    t0 = time.time()
+    clips, skel = process_file(path, cfg, target_fps, mirror, trim, reference, max_frames, cache)
+    out = []
+    for k, c in enumerate(clips):
+        stem = os.path.join(folder, f"{index:06d}-{k}")
+        np.save(stem + "-x.npy", c.x)
+        np.save(stem + "-y.npy", c.y)
+        out.append({"name": c.name, "frames": len(c.x), "x": stem + "-x.npy", "y": stem + "-y.npy"})
+    return {"skel": skel, "clips": out, "seconds": time.time() - t0}
+
+
+def default_jobs() -> int:
+    """Worker processes by default: the CPUs this process may use."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not on Linux
+        return max(1, os.cpu_count() or 1)
+
+
 def build(paths: list, cfg: SkeletonConfig, target_fps: float | None = 60.0, mirror: bool = False,
-          trim: bool = True, max_frames: int | None = None, log=print) -> Database:
+          trim: bool = True, max_frames: int | None = None, log=print, jobs: int = 1,
+          cache: Path | None = None) -> Database:
+    """The database of `paths` (in their order). `jobs` worker processes parse and process the
+    files after the first; `cache` is the parse cache's folder (None: no cache)."""
     if not paths:
         raise UserError("no BVH files given")
-    clips, ref = [], None
+    if jobs < 1:
+        raise UserError(f"jobs must be at least 1, got {jobs}")
     t0 = time.time()
-    for i, path in enumerate(paths):
-        c, skel = process_file(path, cfg, target_fps, mirror, trim, ref, max_frames)
-        if ref is None:
-            ref = skel
-            log(f"skeleton: {len(skel['names'])} joints below '{skel['names'][0]}', units {skel['units']}, "
-                f"{skel['source_fps']:g} fps -> {skel['out_fps']:g} fps")
-        s, e, n = skel["trim"]
-        log(f"[{i + 1}/{len(paths)}] {Path(path).name}: {n} frames, kept [{s}, {e})"
-            f"{' + mirrored' if mirror else ''} -> {sum(len(k.x) for k in c)} frames ({time.time() - t0:.1f}s)")
-        clips.extend(c)
+    with tempfile.TemporaryDirectory(prefix="lmm-database-") as folder:
+        args = (cfg, target_fps, mirror, trim)
+
+        def logged(i: int, r: dict) -> dict:
+            s, e, n = r["skel"]["trim"]
+            log(f"[{i + 1}/{len(paths)}] {Path(paths[i]).name}: {n} frames, kept [{s}, {e})"
+                f"{' + mirrored' if mirror else ''} -> {sum(c['frames'] for c in r['clips'])} frames "
+                f"({time.time() - t0:.1f}s)")
+            return r
+
+        first = _build_file(0, paths[0], *args, None, max_frames, cache, folder)
+        ref = first["skel"]
+        log(f"skeleton: {len(ref['names'])} joints below '{ref['names'][0]}', units {ref['units']}, "
+            f"{ref['source_fps']:g} fps -> {ref['out_fps']:g} fps")
+        results = [logged(0, first)]
+        rest = list(enumerate(paths[1:], start=1))
+        if jobs > 1 and len(rest) > 1:
+            # spawn, not fork: a worker must not inherit a parent's threads (torch, BLAS) mid-lock.
+            with ProcessPoolExecutor(max_workers=min(jobs, len(rest)),
+                                     mp_context=multiprocessing.get_context("spawn")) as pool:
+                futures = [pool.submit(_build_file, i, p, *args, ref, max_frames, cache, folder) for i, p in rest]
+                for (i, _), f in zip(rest, futures):
+                    results.append(logged(i, f.result()))
+        else:
+            for i, p in rest:
+                results.append(logged(i, _build_file(i, p, *args, ref, max_frames, cache, folder)))
+        # The arrays once, filled one clip at a time from the folder.
+        clips = [c for r in results for c in r["clips"]]
+        total = sum(c["frames"] for c in clips)
+        x0, y0 = np.load(clips[0]["x"], mmap_mode="r"), np.load(clips[0]["y"], mmap_mode="r")
+        x = np.empty((total, x0.shape[1]), np.float32)
+        y = np.empty((total, y0.shape[1]), np.float32)
+        del x0, y0  # closes the maps before the folder goes
+        ranges, start = [], 0
+        for c in clips:
+            end = start + c["frames"]
+            x[start:end] = np.load(c["x"])
+            y[start:end] = np.load(c["y"])
+            ranges.append((c["name"], start, end))
+            start = end
     names = ["Simulation"] + ref["names"]
     parents = np.concatenate([[-1], ref["parents"] + 1])
     offsets = np.concatenate([np.zeros((1, 3)), ref["offsets"]]).astype(np.float32)
     roles = {r: j + 1 for r, j in ref["roles"].items()}
-    ranges, start = [], 0
-    for c in clips:
-        ranges.append((c.name, start, start + len(c.x)))
-        start += len(c.x)
     return Database(names=names, parents=parents, offsets=offsets, fps=float(ref["out_fps"]),
-                    source_fps=float(ref["source_fps"]), roles=roles, clips=ranges,
-                    x=np.concatenate([c.x for c in clips]), y=np.concatenate([c.y for c in clips]),
+                    source_fps=float(ref["source_fps"]), roles=roles, clips=ranges, x=x, y=y,
                     info={"units": ref["units"], "mirrored": mirror, "trimmed": trim, "files": len(paths)})
