@@ -23,6 +23,9 @@ constexpr std::size_t kWorkspaceFloats = 8192;
 constexpr std::size_t kMaxOutputs = 1024;
 float g_workspace[kWorkspaceFloats];
 float g_output[kMaxOutputs];
+// Room for the joint transforms of decode_pose (the golden skeletons have 23).
+constexpr std::size_t kMaxJoints = 128;
+micro::Transform g_joints[kMaxJoints];
 
 bool role_named(const char* name, NetworkRole* out) {
   for (int r = 0; r < lmm::kNetworkRoleCount; ++r) {
@@ -107,26 +110,24 @@ const float* floats(const unsigned char* p) {
 bool run_pose_case() {
   micro::Model m;
   const micro::Error e = micro::load(bytes(lmm_pose_fk_lmm, lmm_pose_fk_lmm_end), &m);
-  constexpr std::size_t kMaxJoints = 128;
   if (!e.ok() || m.joint_count > kMaxJoints) {
     line("FAIL pose_fk: ", e.ok() ? "too many joints for tests/micro/main.cpp" : e.message, "\n");
     return false;
   }
-  static micro::Transform joints[kMaxJoints];
   const std::size_t frames = static_cast<std::size_t>(lmm_pose_fk_y_end - lmm_pose_fk_y) / 4 / m.pose_size;
   const float* y = floats(lmm_pose_fk_y);
   const float* gpos = floats(lmm_pose_fk_gpos);
   const float* grot = floats(lmm_pose_fk_grot);
   for (std::size_t r = 0; r < frames; ++r) {
     const micro::Error d = micro::decode_pose(m, lmm::Span<const float>(y + r * m.pose_size, m.pose_size),
-                                              lmm::Span<micro::Transform>(joints, m.joint_count));
+                                              lmm::Span<micro::Transform>(g_joints, m.joint_count));
     bool same = d.ok();
     for (std::size_t j = 0; same && j < m.joint_count; ++j) {
       const float* p = gpos + (r * m.joint_count + j) * 3;
       const float* g = grot + (r * m.joint_count + j) * 4;
-      lmm::Quat q = joints[j].rotation;
+      lmm::Quat q = g_joints[j].rotation;
       if (q.w < 0) q = lmm::Quat{-q.w, -q.x, -q.y, -q.z};
-      const float got[7] = {joints[j].position.x, joints[j].position.y, joints[j].position.z, q.w, q.x, q.y, q.z};
+      const float got[7] = {g_joints[j].position.x, g_joints[j].position.y, g_joints[j].position.z, q.w, q.x, q.y, q.z};
       const float want[7] = {p[0], p[1], p[2], g[0], g[1], g[2], g[3]};
       for (int k = 0; k < 7; ++k) same = same && std::fabs(got[k] - want[k]) <= 2e-5f;
     }
@@ -165,10 +166,8 @@ void time_case(const GoldenCase& c, micro::Kernel kernel) {
   lmm_write(" bytes\n");
   // A whole pose: the network, then its y decoded to global transforms (the model's y layout is
   // LaFAN1's, 23 joints).
-  constexpr std::size_t kMaxJoints = 128;
-  static micro::Transform joints[kMaxJoints];
   if (role != NetworkRole::Decompressor || m.pose_positions < 0 || m.joint_count > kMaxJoints) return;
-  const lmm::Span<micro::Transform> out(joints, m.joint_count);
+  const lmm::Span<micro::Transform> out(g_joints, m.joint_count);
   const lmm::micro_test::Ticks t2 = lmm::micro_test::now();
   for (std::uint32_t i = 0; i < kRepeats; ++i) {
     (void)micro::evaluate(m, role, in, lmm::Span<float>(g_output, c.outputs), ws);
