@@ -42,14 +42,14 @@ def _resume(trainer, path, verb: str) -> None:
     log = Path(trainer.out) / "loss.csv"
     if trainer.iteration == total and log.exists() and log.read_text().count("\n") > 1:
         # Its own finished run (a study resumed after a kill during export): nothing left to train.
-        _log(f"{verb}: resumed at iteration {trainer.iteration}, the last: nothing left to train")
+        trainer.log(f"{verb}: resumed at iteration {trainer.iteration}, the last: nothing left to train")
         return
     if trainer.iteration >= total:
         raise UserError(f"--resume {path}: the checkpoint is at iteration {trainer.iteration} already; --iterations "
                         f"counts them too (give more than {trainer.iteration})")
     # loss.csv gets a row however few iterations are left (the plot needs one).
     trainer.cfg.log_every = min(trainer.cfg.log_every, total - trainer.iteration)
-    _log(f"{verb}: resumed at iteration {trainer.iteration}")
+    trainer.log(f"{verb}: resumed at iteration {trainer.iteration}")
 
 
 def _widths(text: str) -> list:
@@ -57,6 +57,44 @@ def _widths(text: str) -> list:
         return [int(v) for v in text.split(",") if v.strip()]
     except ValueError:
         raise UserError(f"'{text}': expected comma-separated widths such as 512,512") from None
+
+
+def _add_placement(parser) -> None:
+    """--device and --distributed, of every training verb."""
+    from .distributed import DEVICES
+    parser.add_argument("--device", default="auto", choices=DEVICES,
+                        help="where to train (default auto: the GPU when PyTorch sees one, else the CPU); a GPU's "
+                             "checkpoint exports like a CPU's")
+    parser.add_argument("--distributed", action="store_true",
+                        help="one rank of a DistributedDataParallel training launched by torchrun (README, "
+                             "'Training on several GPUs or machines'): --batch is the global batch, rank 0 writes "
+                             "the files")
+
+
+def _add_log_every(parser) -> None:
+    from .fit import LoopConfig
+    parser.add_argument("--log-every", type=argtypes.positive_int, default=LoopConfig.log_every,
+                        help=f"iterations between the rows of loss.csv (default {LoopConfig.log_every})")
+
+
+def _placement(args) -> tuple:
+    """(this process's distributed.Placement, its log: the progress of rank 0 alone)."""
+    from . import distributed
+    place = distributed.setup(args.device, args.distributed)
+    return place, (_log if place.main else (lambda m: None))
+
+
+def _placed(cmd):
+    """A training verb run in its placement (args.place, args.log), which it leaves at the end."""
+    def run(args) -> int:
+        from . import distributed
+        args.place, args.log = _placement(args)
+        try:
+            return cmd(args)
+        finally:
+            distributed.finish(args.place)
+    run.__doc__ = cmd.__doc__
+    return run
 
 
 # -- database ---------------------------------------------------------------------------------
@@ -86,6 +124,7 @@ def cmd_database(args) -> int:
 
 # -- fit --------------------------------------------------------------------------------------
 
+@_placed
 def cmd_fit(args) -> int:
     from . import fit
     from .database import Database
@@ -99,11 +138,13 @@ def cmd_fit(args) -> int:
                         rotation_loss=args.rotation_loss, fk_root=args.fk_root, output_norm=args.output_norm,
                         x_norm=args.x_norm, cross_clips=args.cross_clips, hard_fraction=args.hard_fraction,
                         hard_every=args.hard_every,
-                        log_every=min(fit.FitConfig.log_every, max(args.iterations, 1)))  # a short run logs too
-    trainer = fit.Trainer(db, cfg, Path(args.out), log=_log)
+                        log_every=min(args.log_every, args.iterations))  # a short run logs too
+    trainer = fit.Trainer(db, cfg, Path(args.out), log=args.log, place=args.place)
     if args.resume:
         _resume(trainer, args.resume, "fit")
     result = trainer.run()
+    if not args.place.main:
+        return 0
     z = trainer.encode_all()
     np.save(Path(args.out) / "latent.npy", z)
     rate = result["iterations"] / max(result["seconds"], 1e-9)
@@ -117,6 +158,15 @@ def cmd_fit(args) -> int:
     return 0
 
 
+def _finetune_config(ck: dict, args):
+    """The FitConfig of a fine-tuning of checkpoint `ck`: the fit's, with this run's iterations and lr,
+    a checkpoint at the end alone."""
+    from . import fit
+    return fit.FitConfig(**{**ck["config"], "iterations": args.iterations, "lr": args.lr, "checkpoint_every": 10 ** 9,
+                            "log_every": min(ck["config"]["log_every"], args.iterations)})  # a short run logs too
+
+
+@_placed
 def cmd_finetune(args) -> int:
     from . import fit, quantise
     from .database import Database
@@ -125,23 +175,26 @@ def cmd_finetune(args) -> int:
     src = Path(args.fit)
     ck_path = src / "checkpoint.pt" if src.is_dir() else src
     ck = fit.load_checkpoint(ck_path)
-    cfg = fit.FitConfig(**{**ck["config"], "iterations": args.iterations, "lr": args.lr, "checkpoint_every": 10 ** 9})
-    trainer = fit.Trainer(db, cfg, Path(args.out), log=_log)
+    cfg = _finetune_config(ck, args)
+    trainer = fit.Trainer(db, cfg, Path(args.out), log=args.log, place=args.place)
     trainer.resume(ck_path)
     opts = quantise.QuantOptions(x_dtype=args.x_dtype, z_dtype=args.z_dtype, calibration=args.calibration,
                                  float_first=not args.all_int8)
     qat = quantise.QAT(trainer, opts)
     trainer.use_fake_quant(qat)
     trainer.restart(trainer.decompressor.parameters(), args.lr)
-    _log(f"finetune: quantisation-aware, activation scales {['%.4g' % s for s in qat.scales]}, "
-         f"x {args.x_dtype}, z {args.z_dtype}")
+    args.log(f"finetune: quantisation-aware, activation scales {['%.4g' % s for s in qat.scales]}, "
+             f"x {args.x_dtype}, z {args.z_dtype}")
     result = trainer.run()
+    if not args.place.main:
+        return 0
     np.save(Path(args.out) / "latent.npy", qat.z)
     fit.write_summary(args.out, {**result, "qat": qat.state, "from": str(ck_path)})
     _log(f"finetune: {result['iterations']} iterations in {result['seconds'] / 60:.1f} min -> {args.out}/checkpoint.pt")
     return 0
 
 
+@_placed
 def cmd_finetune_keys(args) -> int:
     """A float fit fine-tuned on latents at key frames: int8 decompressor (QAT), int8 x, the keys'
     bits allocated by importance, interpolated as the runtime does."""
@@ -153,8 +206,8 @@ def cmd_finetune_keys(args) -> int:
     ck = fit.load_checkpoint(ck_path)
     if ck.get("qat") or ck.get("keys"):
         raise UserError(f"{ck_path}: give a float fit (from 'fit'), not a fine-tuned one")
-    cfg = fit.FitConfig(**{**ck["config"], "iterations": args.iterations, "lr": args.lr, "checkpoint_every": 10 ** 9})
-    trainer = keytrain.KeyedTrainer(db, cfg, Path(args.out), log=_log)
+    cfg = _finetune_config(ck, args)
+    trainer = keytrain.KeyedTrainer(db, cfg, Path(args.out), log=args.log, place=args.place)
     trainer.resume(ck_path)
     opts = quantise.QuantOptions(x_dtype="i8", z_dtype="f32", calibration=args.calibration,
                                  float_first=not args.all_int8)
@@ -162,8 +215,8 @@ def cmd_finetune_keys(args) -> int:
     trainer.use_fake_quant(qat)
     state = keytrain.key_state(lambda X, Z: keytrain.decoded_positions(trainer, X, Z), trainer.X, qat.z, db.clips,
                                args.stride, args.interpolation, args.bits)
-    _log(f"finetune-keys: a key every {args.stride} frames, {args.interpolation}, {args.bits} bits per key "
-         f"(per dimension: {' '.join(map(str, state['bits']))})")
+    args.log(f"finetune-keys: a key every {args.stride} frames, {args.interpolation}, {args.bits} bits per key "
+             f"(per dimension: {' '.join(map(str, state['bits']))})")
     trainer.setup_keys(state)
     params = list(trainer.decompressor.parameters())
     if not args.frozen_compressor:
@@ -172,6 +225,8 @@ def cmd_finetune_keys(args) -> int:
         params += list(trainer.compressor.parameters())
     trainer.restart(params, args.lr)
     result = trainer.run()
+    if not args.place.main:
+        return 0
     np.save(Path(args.out) / "latent.npy", trainer.encode_all())
     fit.write_summary(args.out, {**result, "qat": qat.state, "keys": state, "from": str(ck_path)})
     _log(f"finetune-keys: {result['iterations']} iterations in {result['seconds'] / 60:.1f} min -> "
@@ -249,6 +304,7 @@ def _corrections(db, model, bound_cm: float) -> tuple:
 
 # -- fit-stepper, fit-projector -----------------------------------------------------------------
 
+@_placed
 def cmd_fit_extra(args) -> int:
     """fit-stepper and fit-projector: the latents of a decompressor fit, then the network's own loop."""
     from . import fit, projector, stepper
@@ -265,21 +321,24 @@ def cmd_fit_extra(args) -> int:
         return 0
     if not args.out:
         raise UserError("--out is required (unless --time-search)")
-    _, z = fit.fit_latents(db, args.fit, log=_log)
+    _, z = fit.fit_latents(db, args.fit, log=args.log)
     common = dict(iterations=args.iterations, batch=args.batch, lr=args.lr, weight_decay=args.weight_decay,
                   lr_decay=args.lr_decay, decay_every=args.decay_every, hidden=_widths(args.hidden), seed=args.seed,
                   threads=args.threads, checkpoint_every=args.checkpoint_every,
-                  log_every=min(stepper.StepperConfig.log_every, max(args.iterations, 1)))  # a short run logs too
+                  log_every=min(args.log_every, args.iterations))  # a short run logs too
     if not common["hidden"]:  # the numbers are checked by their argparse types
         raise UserError("--hidden must name at least one width")
     if args.verb == "fit-stepper":
         trainer = stepper.StepperTrainer(db, z, stepper.StepperConfig(window=args.window, **common), Path(args.out),
-                                         log=_log)
+                                         log=args.log, place=args.place)
     else:
-        trainer = projector.ProjectorTrainer(db, z, projector.ProjectorConfig(**common), Path(args.out), log=_log)
+        trainer = projector.ProjectorTrainer(db, z, projector.ProjectorConfig(**common), Path(args.out),
+                                             log=args.log, place=args.place)
     if args.resume:
         _resume(trainer, args.resume, args.verb)
     result = trainer.run()
+    if not args.place.main:
+        return 0
     rate = result["iterations"] / max(result["seconds"], 1e-9)
     fit.write_summary(args.out, {**result, "config": trainer.cfg.__dict__, "database": str(args.database),
                                  "fit": str(args.fit), "frames": db.frames, "iterations_per_second": rate})
@@ -565,6 +624,8 @@ def _add_fit(sub) -> None:
                    help="iterations between checkpoints (default 5000)")
     f.add_argument("--resume", help="checkpoint to continue from (up to --iterations in all)")
     f.add_argument("--no-plot", action="store_true", help="do not write loss.png")
+    _add_log_every(f)
+    _add_placement(f)
     f.set_defaults(func=cmd_fit)
 
 
@@ -585,6 +646,7 @@ def _add_finetune(sub) -> None:
     q.add_argument("--z-dtype", default="f32", choices=["f32", "f16", "i8", "i4"],
                    help="train against z stored so (default f32)")
     q.add_argument("--all-int8", action="store_true", help=ALL_INT8_HELP)
+    _add_placement(q)
     q.set_defaults(func=cmd_finetune)
 
 
@@ -612,6 +674,7 @@ def _add_finetune_keys(sub) -> None:
                    help="activation scale: this percentile of |input|")
     q.add_argument("--all-int8", action="store_true", help=ALL_INT8_HELP)
     q.add_argument("--frozen-compressor", action="store_true", help="train the decompressor alone")
+    _add_placement(q)
     q.set_defaults(func=cmd_finetune_keys)
 
 
@@ -647,6 +710,8 @@ def _add_fit_extra(sub, verb: str) -> None:
         f.add_argument("--time-search", type=argtypes.count, default=0, metavar="BATCHES",
                        help="instead of training: time the exact nearest-neighbour search (torch) against sklearn's "
                             "BallTree on this many batches of noisy queries, print JSON (FIT is not read)")
+    _add_log_every(f)
+    _add_placement(f)
     f.set_defaults(func=cmd_fit_extra)
 
 

@@ -13,8 +13,9 @@ from pathlib import Path
 
 import numpy as np
 
-from . import layouts
+from . import distributed, layouts
 from .database import Database
+from .distributed import numpy
 from .errors import UserError
 
 # Loss weights of the reference implementation (train_decompressor.py).
@@ -123,7 +124,7 @@ def save_state(state: dict, path: Path) -> Path:
     """torch.save through a temporary file renamed into place (a crash leaves the old checkpoint)."""
     import torch
     tmp = path.with_name(path.name + ".tmp")
-    torch.save(state, tmp)
+    torch.save(distributed.as_cpu(state), tmp)
     tmp.replace(path)
     return path
 
@@ -146,41 +147,57 @@ def restore_loop_state(job, s: dict) -> None:
 
 
 def train_loop(job, total: int, keys: list, name: str, describe, after_step=None) -> dict:
-    """The training loop of every network: up to `total` iterations of job.losses(job.sample())
-    (a dict of tensors with "total"), AdamW steps, the lr decayed every cfg.decay_every, loss.csv
-    (the `keys`) every cfg.log_every, a progress line "NAME: ..." every 10 s (ending with
-    describe(L)), a checkpoint every cfg.checkpoint_every and at the end. `after_step()` runs
-    after each step, before the schedule's. The job has cfg, out, log, iteration, elapsed,
-    optimizer, scheduler, sample, losses and save_checkpoint, its networks in training mode."""
-    cfg = job.cfg
+    """The training loop of every network: up to `total` iterations of job.losses(a share of
+    job.sample()) (a dict of tensors with "total"), AdamW steps, the lr decayed every
+    cfg.decay_every, loss.csv (the `keys`, the global batch's) every cfg.log_every, a progress line
+    "NAME: ..." every 10 s (ending with describe(L)), a checkpoint every cfg.checkpoint_every and
+    at the end. `after_step()` runs after each step, before the schedule's. The job has cfg, out,
+    log, place, iteration, elapsed, optimizer, scheduler, sample, losses, networks and
+    save_checkpoint, its networks in training mode. Distributed (job.place), each rank trains on
+    its share of the batch through DistributedDataParallel, and rank 0 alone writes files."""
+    cfg, place = job.cfg, job.place
+    place.check_batch(cfg.batch)
+    loss_of = place.wrap(job, job.networks())
+    if place.distributed:
+        job.log(f"{name}: {place.world} ranks on {place.describe()}, {cfg.batch // place.world} windows of each "
+                f"batch of {cfg.batch} per rank")
+    elif place.device.type != "cpu":
+        job.log(f"{name}: on {place.describe()}")
     log_path = job.out / "loss.csv"
-    new_log = job.iteration == 0 or not log_path.exists()
-    f = open(log_path, "w" if new_log else "a", newline="")
-    writer = csv.writer(f)
-    if new_log:
-        writer.writerow(["iteration", "seconds", "lr", *keys])
+    f = writer = None
+    if place.main:
+        new_log = job.iteration == 0 or not log_path.exists()
+        f = open(log_path, "w" if new_log else "a", newline="")
+        writer = csv.writer(f)
+        if new_log:
+            writer.writerow(["iteration", "seconds", "lr", *keys])
     t_start = time.time() - job.elapsed
     t_print = 0.0
     running = None
+    saved = None  # the iteration of this run's last checkpoint, which a failure leaves
     try:
         while job.iteration < total:
-            L = job.losses(job.sample())
+            T = loss_of(place.shard(job.sample()))
             job.optimizer.zero_grad(set_to_none=True)
-            L["total"].backward()
+            if place.distributed:  # DistributedDataParallel's all-reduce of the gradients runs in backward
+                distributed.collective(T["total"].backward)
+            else:
+                T["total"].backward()
             job.optimizer.step()
             job.iteration += 1
             if after_step is not None:
                 after_step()
             if job.iteration % cfg.decay_every == 0:
                 job.scheduler.step()
-            value = float(L["total"])
+            L = place.mean(T)
+            value = L["total"]
             if not math.isfinite(value):
                 raise UserError(f"the loss became {value} at iteration {job.iteration}; lower --lr")
             running = value if running is None else 0.98 * running + 0.02 * value
             job.elapsed = time.time() - t_start
-            if job.iteration % cfg.log_every == 0:
+            if writer and job.iteration % cfg.log_every == 0:
                 writer.writerow([job.iteration, f"{job.elapsed:.2f}", f"{job.scheduler.get_last_lr()[0]:.6g}",
-                                 *[f"{float(L[k]):.6g}" if k in L else "" for k in keys]])
+                                 *[f"{L[k]:.6g}" if k in L else "" for k in keys]])
             if time.time() - t_print > 10 or job.iteration == total:
                 t_print = time.time()
                 rate = job.iteration / max(job.elapsed, 1e-9)
@@ -188,24 +205,35 @@ def train_loop(job, total: int, keys: list, name: str, describe, after_step=None
                 job.log(f"{name}: {job.iteration}/{total} ({rate:.1f} it/s, {job.elapsed / 60:.1f} min, "
                         f"eta {eta / 60:.1f} min) loss {running:.4f} {describe(L)}")
             if job.iteration % cfg.checkpoint_every == 0:
-                job.save_checkpoint()
-                f.flush()
+                if place.main:
+                    job.save_checkpoint()
+                    f.flush()
+                saved = job.iteration
+    except distributed.RankLost as e:
+        where = job.out / "checkpoint.pt"
+        last = (f"the last checkpoint, {where}, is at iteration {saved}: continue with --resume {where}, on any "
+                "number of ranks" if saved else "this run wrote no checkpoint yet")
+        raise UserError(f"rank {place.rank} of {place.world}: {e} (at iteration {job.iteration}); {last}") from None
     finally:
-        f.close()
-    job.save_checkpoint()
+        if f:
+            f.close()
+    if place.main:
+        job.save_checkpoint()
     return {"iterations": job.iteration, "seconds": job.elapsed}
 
 
 class Trainer:
-    def __init__(self, db: Database, cfg: FitConfig, out_dir: Path, log=print):
+    def __init__(self, db: Database, cfg: FitConfig, out_dir: Path, log=print, place=None):
         import torch
         from . import nets, torchfk
         configure_threads(cfg.threads)
         torch.manual_seed(cfg.seed)
         self.torch = torch
+        self.place = place = place or distributed.local()
         self.db, self.cfg, self.out, self.log = db, cfg, Path(out_dir), log
-        self.out.mkdir(parents=True, exist_ok=True)
-        self.fk = torchfk.PoseFK(db.parents)
+        if place.main:
+            self.out.mkdir(parents=True, exist_ok=True)
+        self.fk = torchfk.PoseFK(db.parents, place.device)
         self.x_layout = layouts.feature_layout()
         J = db.joints
         self.y_layout = layouts.pose_layout(J)
@@ -213,15 +241,15 @@ class Trainer:
         root = np.zeros(self.y_layout.size, bool)
         for name in ROOT_SEGMENTS:
             root[self.y_layout.segment(name)] = True
-        self.root_mask = torch.as_tensor(root)
+        self.root_mask = place.tensor(root)
         if db.y.shape[1] != self.y_layout.size:
             raise UserError(f"the database's pose vectors have {db.y.shape[1]} values, expected "
                             f"{self.y_layout.size} for {J} joints")
-        self.Y = torch.as_tensor(db.y, dtype=torch.float32)
-        self.X = torch.as_tensor(db.x, dtype=torch.float32)
+        self.Y = place.tensor(db.y, torch.float32)
+        self.X = place.tensor(db.x, torch.float32)
         with torch.no_grad():
             self.Q = torch.cat([self.fk.character_vector(self.Y[i:i + 8192]) for i in range(0, len(self.Y), 8192)])
-        y_np, q_np = db.y.astype(np.float64), self.Q.numpy().astype(np.float64)
+        y_np, q_np = db.y.astype(np.float64), numpy(self.Q).astype(np.float64)
         for key, allowed in CHOICES.items():
             if getattr(cfg, key) not in allowed:
                 raise UserError(f"{key.replace('_', '-')} '{getattr(cfg, key)}': expected one of {', '.join(allowed)}")
@@ -235,8 +263,10 @@ class Trainer:
         # The decompressor's output scale; the compressor's input keeps y_std (it divides by it).
         self.norm["out_std"] = dim_std(y_np) if cfg.output_norm == "dim" else self.norm["y_std"]
         self.starts = self.window_starts(cfg.window)
-        self.compressor = nets.compressor(db.y.shape[1] + self.Q.shape[1], cfg.latent, cfg.compressor_hidden)
-        self.decompressor = nets.decompressor(db.x.shape[1], cfg.latent, db.y.shape[1], cfg.decompressor_hidden)
+        self.compressor = nets.compressor(db.y.shape[1] + self.Q.shape[1], cfg.latent,
+                                          cfg.compressor_hidden).to(place.device)
+        self.decompressor = nets.decompressor(db.x.shape[1], cfg.latent, db.y.shape[1],
+                                              cfg.decompressor_hidden).to(place.device)
         params = list(self.compressor.parameters()) + list(self.decompressor.parameters())
         self.optimizer, self.scheduler = optimiser(params, cfg.lr, cfg.weight_decay, cfg.lr_decay)
         self.rng = np.random.default_rng(cfg.seed)
@@ -245,8 +275,7 @@ class Trainer:
             raise UserError(f"--hard-fraction {cfg.hard_fraction}: expected a share in [0, 1)")
         self.iteration = 0
         self.elapsed = 0.0
-        t = lambda k: torch.as_tensor(self.norm[k])
-        self.t_norm = {k: t(k) for k in self.norm}
+        self.t_norm = {k: place.tensor(v) for k, v in self.norm.items()}
         self.fake_quant = None  # use_fake_quant
         self.weights = dict(WEIGHTS)
         self.weights["contacts"] = cfg.contact_weight
@@ -266,6 +295,10 @@ class Trainer:
         return ok
 
     # -- checkpoints ---------------------------------------------------------------------------
+    def networks(self) -> list:
+        """The networks a training step changes (those DistributedDataParallel wraps)."""
+        return [n for n in (self.compressor, self.decompressor) if any(p.requires_grad for p in n.parameters())]
+
     def state(self) -> dict:
         return {**loop_state(self),
                 "compressor": self.compressor.state_dict(), "decompressor": self.decompressor.state_dict(),
@@ -302,7 +335,7 @@ class Trainer:
         restore_loop_state(self, s)
         self.norm = s["norm"]
         self.norm.setdefault("out_std", self.norm["y_std"])  # checkpoints from before the option
-        self.t_norm = {k: self.torch.as_tensor(v) for k, v in self.norm.items()}
+        self.t_norm = {k: self.place.tensor(v) for k, v in self.norm.items()}
         self.hard_p = s.get("hard_p")
         if self.hard_p is None and self.cfg.hard_fraction > 0 and self.iteration >= self.cfg.hard_every:
             self.refresh_hard()  # a checkpoint from before the option
@@ -312,7 +345,7 @@ class Trainer:
         from . import torchfk
         torch = self.torch
         B, W = idx.shape
-        flat = torch.as_tensor(idx.reshape(-1))
+        flat = self.place.tensor(idx.reshape(-1))
         Yg, Qg, Xg = self.Y[flat], self.Q[flat], self.X[flat]
         Zd, Z = self.latents(B, W, Yg, Qg)
         fq = self.fake_quant
@@ -396,7 +429,7 @@ class Trainer:
                 Yt = self.decode(Xg, self.encode(Yg, Qg))
                 d = torch.linalg.norm(self.fk(Yt)["pos"] - layouts.segment(Qg, self.q_layout, "character_position"),
                                       dim=-1)
-                out.append(d.max(dim=-1).values.numpy())
+                out.append(numpy(d.max(dim=-1).values))
         self.compressor.train()
         self.decompressor.train()
         return np.concatenate(out)
@@ -426,7 +459,7 @@ class Trainer:
         out = []
         with self.torch.no_grad():
             for i in range(0, len(self.Y), 8192):
-                out.append(self.encode(self.Y[i:i + 8192], self.Q[i:i + 8192]).numpy())
+                out.append(numpy(self.encode(self.Y[i:i + 8192], self.Q[i:i + 8192])))
         return np.concatenate(out).astype(np.float32)
 
 
@@ -462,7 +495,7 @@ def checkpoint_latents(db: Database, ck: dict, chunk: int = 8192) -> np.ndarray:
 def load_checkpoint(path):
     import torch
     try:
-        ck = torch.load(path)
+        ck = torch.load(path, map_location="cpu")  # a GPU's checkpoint loads anywhere
     except OSError as e:
         raise UserError(f"{path}: cannot read checkpoint ({e.strerror})") from None
     except Exception as e:  # torch raises many kinds (pickle, zip, runtime) for a file that is not one

@@ -10,6 +10,7 @@ import time
 import numpy as np
 
 from . import fit, keys, layouts
+from .distributed import numpy
 
 # The refinement's loss, in metres: the mean joint error plus the mean excess of each frame's
 # worst joint over a tail threshold (export --refine-tail; the tail is what an animator sees),
@@ -34,15 +35,13 @@ class KeyedTrainer(fit.Trainer):
 
     def setup_keys(self, state: dict) -> None:
         """state: stride, interpolation, bits, scales, offsets (the checkpoint's "keys")."""
-        torch = self.torch
         self.key_state = state
         self.key_pos, m = keys.window_matrix(state["stride"], state["interpolation"])
-        self.M = torch.as_tensor(m)
+        self.M = self.place.tensor(m)
         self.cfg.window = m.shape[0]
         self.starts = self.window_starts(self.cfg.window)
-        self.k_bits = torch.as_tensor(np.asarray(state["bits"], np.float32))
-        self.k_scales = torch.as_tensor(np.asarray(state["scales"], np.float32))
-        self.k_offsets = torch.as_tensor(np.asarray(state["offsets"], np.float32))
+        self.k_bits, self.k_scales, self.k_offsets = (self.place.tensor(np.asarray(state[k], np.float32))
+                                                      for k in ("bits", "scales", "offsets"))
         self.hard_p = None  # the base fit's were for other windows
         if self.cfg.hard_fraction > 0:
             self.refresh_hard()
@@ -68,7 +67,7 @@ class KeyedTrainer(fit.Trainer):
         k = keys.key_frames(self.db.clips, self.key_state["stride"])
         idx, w = keys.weights(self.db.frames, k, self.db.clips, self.key_state["interpolation"])
         with self.torch.no_grad():
-            values = self.quantise_keys(self.torch.as_tensor(z[k])).numpy()
+            values = numpy(self.quantise_keys(self.place.tensor(z[k])))
         target = layouts.segment(self.Q, self.q_layout, "character_position")
         err = frame_worst(lambda X, Z: decoded_positions(self, X, Z), self.X, keys.interpolate(values, idx, w), target)
         self.compressor.train()
@@ -130,8 +129,8 @@ def frame_worst(positions, X, z: np.ndarray, target) -> np.ndarray:
     with torch.no_grad():
         for i in range(0, len(z), CHUNK):
             sl = slice(i, i + CHUNK)
-            p = positions(X[sl], torch.as_tensor(z[sl]))
-            out.append(torch.linalg.norm(p - target[sl], dim=-1).max(dim=-1).values.numpy())
+            p = positions(X[sl], torch.as_tensor(z[sl], device=X.device))
+            out.append(numpy(torch.linalg.norm(p - target[sl], dim=-1).max(dim=-1).values))
     return np.concatenate(out)
 
 
@@ -140,7 +139,7 @@ def sensitivity(positions, X, z: np.ndarray, frames: int = 4096, seed: int = 0) 
     squared, measured by moving z_d by 1% of its range on a fixed sample of frames."""
     import torch
     rows = np.random.default_rng(seed).choice(len(z), size=min(len(z), frames), replace=False)
-    Xs, Z = X[rows], torch.as_tensor(z[rows])
+    Xs, Z = X[rows], torch.as_tensor(z[rows], device=X.device)
     span = np.maximum(z.max(0) - z.min(0), 1e-6)
     out = np.zeros(z.shape[1])
     with torch.no_grad():

@@ -14,6 +14,7 @@ import numpy as np
 
 from . import fit, layouts
 from .database import Database
+from .distributed import numpy
 from .errors import UserError
 from .stepper import _Job, x_std, z_std
 
@@ -44,11 +45,11 @@ class NearestSearch:
     every candidate within the float32 rounding bound of its query's minimum re-ranked by its
     exact float64 distance (ties to the lowest index, as numpy's argmin)."""
 
-    def __init__(self, points: np.ndarray, chunk: int = 65536):
+    def __init__(self, points: np.ndarray, chunk: int = 65536, device=None):
         import torch
         self.torch = torch
         self.points64 = np.ascontiguousarray(points, np.float64)
-        self.points = torch.as_tensor(self.points64.astype(np.float32))
+        self.points = torch.as_tensor(self.points64.astype(np.float32), device=device)
         self.norms = (self.points * self.points).sum(dim=1)
         self.chunk = chunk
         # Each computed ||b||^2 - 2 a.b is off by at most 2 (D + 2) u (||a||^2 + ||b||^2) (D terms,
@@ -63,7 +64,7 @@ class NearestSearch:
         if len(queries) > rows:
             return np.concatenate([self(queries[i:i + rows]) for i in range(0, len(queries), rows)])
         torch = self.torch
-        q = torch.as_tensor(np.asarray(queries, np.float32))
+        q = torch.as_tensor(np.asarray(queries, np.float32), device=self.points.device)
         qn = (q * q).sum(dim=1)
         # ||b||^2 - 2 a.b as [points, queries] (the fast layout of the product), chunk by chunk;
         # ||a||^2 is the same for every point of a query.
@@ -72,8 +73,8 @@ class NearestSearch:
         low = torch.stack([d.amin(dim=0) for d in parts]).amin(dim=0)
         limit = low + self.eps * (qn + self.max_norm) + 1e-30
         hits = [torch.nonzero(d <= limit[None, :]) for d in parts]
-        cols = np.concatenate([h[:, 0].numpy() + k * self.chunk for k, h in enumerate(hits)])
-        rows = np.concatenate([h[:, 1].numpy() for h in hits])
+        cols = np.concatenate([numpy(h[:, 0]) + k * self.chunk for k, h in enumerate(hits)])
+        rows = np.concatenate([numpy(h[:, 1]) for h in hits])
         exact = np.square(np.asarray(queries, np.float64)[rows] - self.points64[cols]).sum(axis=1)
         order = np.lexsort((cols, exact, rows))
         rows, cols = rows[order], cols[order]
@@ -86,7 +87,7 @@ class ProjectorTrainer(_Job):
     name = "projector"
     keys = list(WEIGHTS)
 
-    def __init__(self, db: Database, z: np.ndarray, cfg: ProjectorConfig, out_dir: Path, log=print):
+    def __init__(self, db: Database, z: np.ndarray, cfg: ProjectorConfig, out_dir: Path, log=print, place=None):
         from . import nets
         x = db.x.astype(np.float64)
         zz = np.asarray(z, np.float64)
@@ -97,13 +98,13 @@ class ProjectorTrainer(_Job):
             "noise": x.std(0).astype(np.float32), "m_mean": m_mean, "m_scale": m_scale,
         }
         self.F = x.shape[1]
-        self._setup(db, z, cfg, out_dir, log, lambda: nets.projector(self.F, zz.shape[1], cfg.hidden))
-        self.search = NearestSearch((db.x - m_mean) / m_scale)
+        self._setup(db, z, cfg, out_dir, log, lambda: nets.projector(self.F, zz.shape[1], cfg.hidden), place)
+        self.search = NearestSearch((db.x - m_mean) / m_scale, device=self.place.device)
 
-    def sample(self) -> tuple:
+    def sample(self) -> np.ndarray:
+        """A batch of noisy queries (losses finds their nearest frames: on a rank's share alone)."""
         idx = self.rng.integers(0, self.db.frames, size=self.cfg.batch)
-        q = noisy_queries(self.db.x[idx], self.norm["noise"], self.rng)
-        return q, self.search((q - self.norm["m_mean"]) / self.norm["m_scale"])
+        return noisy_queries(self.db.x[idx], self.norm["noise"], self.rng)
 
     def project(self, q):
         """(x*, z*) of queries q (a tensor [..., F])."""
@@ -111,12 +112,12 @@ class ProjectorTrainer(_Job):
         v = self.net((q - n["x_mean"]) / n["x_std"])
         return v[..., :self.F] * n["x_std"] + n["x_mean"], v[..., self.F:] * n["z_std"] + n["z_mean"]
 
-    def losses(self, batch: tuple) -> dict:
+    def losses(self, q_np: np.ndarray) -> dict:
         torch = self.torch
         n = self.t_norm
-        q_np, nearest = batch
-        q = torch.as_tensor(q_np)
-        idx = torch.as_tensor(nearest)
+        nearest = self.search((q_np - self.norm["m_mean"]) / self.norm["m_scale"])
+        q = self.place.tensor(q_np)
+        idx = self.place.tensor(nearest)
         Xg, Zg = self.X[idx], self.Z[idx]
         Xt, Zt = self.project(q)
 

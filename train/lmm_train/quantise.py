@@ -8,7 +8,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import arith, lmmfile
+from . import arith, distributed, lmmfile
 from .errors import UserError
 
 
@@ -241,21 +241,22 @@ class QAT:
             p.requires_grad_(False)
         z = trainer.encode_all()
         self.z = z
-        ck = trainer.state()
+        ck = distributed.as_cpu(trainer.state())  # the networks' weights as numpy reads them, from any device
         net = export.networks_from_checkpoint(ck, z.shape[1])["decompressor"]
         x_t, z_t = store(trainer.db.x, opts.x_dtype), store(z, opts.z_dtype)
         calib = calibration_frames(x_t, z_t)
         percentile = opts.calibration
         self.equalisation = input_equalisation(net, calib, percentile)
         net = equalise(net, self.equalisation)
-        self.e = torch.as_tensor(self.equalisation)
+        place = trainer.place
+        self.e = place.tensor(self.equalisation)
         # Cross-layer equalisation, done to the trainable weights themselves (the same function).
         with torch.no_grad():
             for l, f in enumerate(hidden_equalisation(net, calib, percentile)):
                 if f is None:
                     continue
                 net = rescale_hidden(net, l, f)
-                ft = torch.as_tensor(f)
+                ft = place.tensor(f)
                 a, b = self.decompressor.layers[l], self.decompressor.layers[l + 1]
                 a.weight.div_(ft[:, None])
                 a.bias.div_(ft)
@@ -263,16 +264,16 @@ class QAT:
         acts = arith.layer_inputs(net, calib)
         self.signed = [arith.input_is_signed(net.layers, i) for i in range(len(acts))]
         self.scales = [calibrate_scale(a, percentile, signed) for a, signed in zip(acts, self.signed)]
-        self.z_quant = self._column_quant(z_t) if opts.z_dtype in arith.STORAGE_LEVELS else None
+        self.z_quant = self._column_quant(z_t, place) if opts.z_dtype in arith.STORAGE_LEVELS else None
         # the network sees the stored features
-        self.features = torch.as_tensor(x_t.dequantised()) if opts.x_dtype in arith.STORAGE_LEVELS else None
+        self.features = place.tensor(x_t.dequantised()) if opts.x_dtype in arith.STORAGE_LEVELS else None
         self.float_first = opts.float_first
         self.state = {"scales": self.scales, "equalisation": self.equalisation.tolist(), "percentile": percentile,
                       "x_dtype": opts.x_dtype, "z_dtype": opts.z_dtype, "float_first": opts.float_first}
 
-    def _column_quant(self, t: lmmfile.Tensor):
-        levels = arith.STORAGE_LEVELS[t.dtype]
-        return (self.torch.as_tensor(t.scales), self.torch.as_tensor(t.offsets), levels)
+    @staticmethod
+    def _column_quant(t: lmmfile.Tensor, place):
+        return place.tensor(t.scales), place.tensor(t.offsets), arith.STORAGE_LEVELS[t.dtype]
 
     def latent(self, z):
         """z as the database will store it (straight-through), or z itself for float storage."""
@@ -297,7 +298,7 @@ class QAT:
                 qmin = -top if self.signed[i] else 0
                 v = torch.fake_quantize_per_tensor_affine(v, float(self.scales[i]), 0, qmin, top)
                 ws = (w.detach().abs().amax(dim=1) / top).clamp_min(1e-12)
-                zero = torch.zeros(w.shape[0], dtype=torch.int32)
+                zero = torch.zeros(w.shape[0], dtype=torch.int32, device=w.device)
                 wq = torch.fake_quantize_per_channel_affine(w, ws, zero, 0, -top, top)
                 v = torch.nn.functional.linear(v, wq, layer.bias)
             if i + 1 < n:

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import fit, layouts
+from . import distributed, fit, layouts
 from .database import Database
 from .errors import UserError
 
@@ -62,24 +62,29 @@ class _Job:
     name = ""
     keys: list = []
 
-    def _setup(self, db: Database, z: np.ndarray, cfg, out_dir: Path, log, make_net) -> None:
+    def _setup(self, db: Database, z: np.ndarray, cfg, out_dir: Path, log, make_net, place) -> None:
         import torch
         fit.configure_threads(cfg.threads)
         torch.manual_seed(cfg.seed)
-        net = make_net()
+        self.place = place = place or distributed.local()
+        net = make_net().to(place.device)
         self.torch = torch
         self.db, self.cfg, self.out, self.log = db, cfg, Path(out_dir), log
-        self.out.mkdir(parents=True, exist_ok=True)
+        if place.main:
+            self.out.mkdir(parents=True, exist_ok=True)
         if len(z) != db.frames:
             raise UserError(f"{len(z)} latents for {db.frames} database frames")
         self.z = np.asarray(z, np.float32)
-        self.X = torch.as_tensor(db.x, dtype=torch.float32)
-        self.Z = torch.as_tensor(self.z)
+        self.X = place.tensor(db.x, torch.float32)
+        self.Z = place.tensor(self.z)
         self.net = net
         self.optimizer, self.scheduler = fit.optimiser(net.parameters(), cfg.lr, cfg.weight_decay, cfg.lr_decay)
         self.rng = np.random.default_rng(cfg.seed)
         self.iteration, self.elapsed = 0, 0.0
-        self.t_norm = {k: torch.as_tensor(v) for k, v in self.norm.items()}
+        self.t_norm = {k: place.tensor(v) for k, v in self.norm.items()}
+
+    def networks(self) -> list:
+        return [self.net]
 
     def state(self) -> dict:
         return {**fit.loop_state(self), "role": self.name, "net": self.net.state_dict(), "norm": self.norm,
@@ -100,7 +105,7 @@ class _Job:
         self.net.load_state_dict(s["net"])
         fit.restore_loop_state(self, s)
         self.norm = s["norm"]
-        self.t_norm = {k: self.torch.as_tensor(v) for k, v in self.norm.items()}
+        self.t_norm = {k: self.place.tensor(v) for k, v in self.norm.items()}
 
     def run(self, iterations: int | None = None) -> dict:
         self.net.train()
@@ -112,7 +117,7 @@ class StepperTrainer(_Job):
     name = "stepper"
     keys = list(WEIGHTS)
 
-    def __init__(self, db: Database, z: np.ndarray, cfg: StepperConfig, out_dir: Path, log=print):
+    def __init__(self, db: Database, z: np.ndarray, cfg: StepperConfig, out_dir: Path, log=print, place=None):
         from . import nets
         if cfg.window < 2:
             raise UserError(f"--window {cfg.window}: expected at least 2 frames")
@@ -131,7 +136,7 @@ class StepperTrainer(_Job):
             "d_std": np.concatenate([x_std(dx), z_std(dz)]),
         }
         self.F = F
-        self._setup(db, z, cfg, out_dir, log, lambda: nets.stepper(F, Lz, cfg.hidden))
+        self._setup(db, z, cfg, out_dir, log, lambda: nets.stepper(F, Lz, cfg.hidden), place)
 
     def step(self, x, z):
         """One frame on: (x, z) + the network's deltas (tensors [..., F] and [..., L])."""
@@ -147,7 +152,7 @@ class StepperTrainer(_Job):
     def losses(self, idx: np.ndarray) -> dict:
         torch = self.torch
         n = self.t_norm
-        flat = torch.as_tensor(idx)
+        flat = self.place.tensor(idx)
         Xg, Zg = self.X[flat], self.Z[flat]
         x, z = Xg[:, 0], Zg[:, 0]
         xs, zs = [x], [z]

@@ -24,7 +24,7 @@ def xform_from_xy(txy: torch.Tensor) -> torch.Tensor:
 
 
 class PoseFK:
-    def __init__(self, parents):
+    def __init__(self, parents, device=None):
         self.parents = np.asarray(parents)
         J = len(self.parents)
         depth = np.zeros(J, np.int64)
@@ -33,7 +33,7 @@ class PoseFK:
         self.levels = []
         for d in range(1, int(depth.max()) + 1):
             js = np.nonzero(depth == d)[0]
-            self.levels.append((torch.as_tensor(js), torch.as_tensor(self.parents[js])))
+            self.levels.append((torch.as_tensor(js, device=device), torch.as_tensor(self.parents[js], device=device)))
         self.joints = J
         self.layout = layouts.pose_layout(J)
         self.q_layout = layouts.character_layout(J)
@@ -45,8 +45,8 @@ class PoseFK:
         L = self.layout
         lead = y.shape[:-1]
         lrot = xform_from_xy(layouts.rotations(y, L))
-        eye = torch.eye(3, dtype=y.dtype).expand(lead + (1, 3, 3))
-        zero = torch.zeros(lead + (1, 3), dtype=y.dtype)
+        eye = torch.eye(3, dtype=y.dtype, device=y.device).expand(lead + (1, 3, 3))
+        zero = torch.zeros(lead + (1, 3), dtype=y.dtype, device=y.device)
         lrot = torch.cat([eye, lrot], dim=-3)
         lpos = torch.cat([zero, layouts.segment(y, L, "local_position")], dim=-2)
         lvel = torch.cat([layouts.segment(y, L, "root_velocity").unsqueeze(-2),
