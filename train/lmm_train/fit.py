@@ -87,13 +87,30 @@ def configure_threads(threads: int) -> None:
     torch.set_num_threads(max(1, threads))
 
 
+def column_moments(v: np.ndarray, chunk: int = 1 << 16) -> tuple:
+    """(mean, variance) of each column of v [n, d] in float64, `chunk` rows at a time: a database
+    of millions of frames is never copied whole into float64 (two passes, the variance about the
+    mean found by the first)."""
+    n = len(v)
+    total = np.zeros(v.shape[1], np.float64)
+    for i in range(0, n, chunk):
+        total += v[i:i + chunk].sum(axis=0, dtype=np.float64)
+    mean = total / n
+    square = np.zeros(v.shape[1], np.float64)
+    for i in range(0, n, chunk):
+        d = v[i:i + chunk].astype(np.float64) - mean
+        square += np.einsum("ij,ij->j", d, d)
+    return mean, square / n
+
+
 def group_std(v: np.ndarray, groups: list, floor: float = 1e-3) -> np.ndarray:
     """One standard deviation per group of dimensions (the reference normalises each kind of
-    value together, so near-constant dimensions such as bone lengths are not blown up)."""
+    value together, so near-constant dimensions such as bone lengths are not blown up): the root
+    of the group's mean variance."""
+    _, var = column_moments(v)
     std = np.empty(v.shape[1], np.float64)
-    centred = v - v.mean(axis=0)
     for s in groups:
-        std[s] = math.sqrt(float(np.mean(np.square(centred[:, s])))) + floor
+        std[s] = math.sqrt(float(np.mean(var[s]))) + floor
     return std.astype(np.float32)
 
 
@@ -110,7 +127,7 @@ def matcher_scale(x: np.ndarray, x_layout) -> np.ndarray:
 def dim_std(v: np.ndarray) -> np.ndarray:
     """One standard deviation per dimension, 0 for a constant one: the decompressor then emits
     exactly its mean (the format reads an output scale of 0 so)."""
-    return v.std(axis=0).astype(np.float32)
+    return np.sqrt(column_moments(v)[1]).astype(np.float32)
 
 
 def optimiser(parameters, lr: float, weight_decay: float, lr_decay: float) -> tuple:
@@ -249,7 +266,7 @@ class Trainer:
         self.X = place.tensor(db.x, torch.float32)
         with torch.no_grad():
             self.Q = torch.cat([self.fk.character_vector(self.Y[i:i + 8192]) for i in range(0, len(self.Y), 8192)])
-        y_np, q_np = db.y.astype(np.float64), numpy(self.Q).astype(np.float64)
+        q_np = numpy(self.Q)  # the CPU's tensor itself, a GPU's copied
         for key, allowed in CHOICES.items():
             if getattr(cfg, key) not in allowed:
                 raise UserError(f"{key.replace('_', '-')} '{getattr(cfg, key)}': expected one of {', '.join(allowed)}")
@@ -257,11 +274,12 @@ class Trainer:
             "x_mean": db.x.mean(0).astype(np.float32),
             "x_std": matcher_scale(db.x, self.x_layout) if cfg.x_norm == "matcher" else
             group_std(db.x, layouts.groups(self.x_layout)),
-            "y_mean": db.y.mean(0).astype(np.float32), "y_std": group_std(y_np, layouts.groups(self.y_layout)),
-            "q_mean": q_np.mean(0).astype(np.float32), "q_std": group_std(q_np, layouts.groups(self.q_layout)),
+            "y_mean": db.y.mean(0).astype(np.float32), "y_std": group_std(db.y, layouts.groups(self.y_layout)),
+            "q_mean": column_moments(q_np)[0].astype(np.float32),
+            "q_std": group_std(q_np, layouts.groups(self.q_layout)),
         }
         # The decompressor's output scale; the compressor's input keeps y_std (it divides by it).
-        self.norm["out_std"] = dim_std(y_np) if cfg.output_norm == "dim" else self.norm["y_std"]
+        self.norm["out_std"] = dim_std(db.y) if cfg.output_norm == "dim" else self.norm["y_std"]
         self.starts = self.window_starts(cfg.window)
         self.compressor = nets.compressor(db.y.shape[1] + self.Q.shape[1], cfg.latent,
                                           cfg.compressor_hidden).to(place.device)
