@@ -6,6 +6,7 @@
 #include <string_view>
 
 #include "format/bounds.h"
+#include "format/fb_tensor.h"
 #include "format/model_impl.h"
 #include "format/validate_util.h"
 #include "kernels/int8_rules.h"
@@ -73,16 +74,6 @@ std::size_t tensor_bytes(const fb::Tensor* t) noexcept {
     case fb::DType_I4: bytes = length(t->i8()); break;
   }
   return bytes + (length(t->scales()) + length(t->offsets())) * 4;
-}
-
-DType to_dtype(fb::DType d) noexcept {
-  switch (d) {
-    case fb::DType_F16: return DType::F16;
-    case fb::DType_I8: return DType::I8;
-    case fb::DType_I4: return DType::I4;
-    case fb::DType_F32: break;
-  }
-  return DType::F32;
 }
 
 // A tensor's shape, stored length, dtype-specific data and finiteness.
@@ -307,17 +298,7 @@ Status check_database_tensor(const fb::Tensor* t, const char* what, std::uint32_
   info->rows = t->rows();
   info->cols = t->cols();
   info->bytes = tensor_bytes(t);
-  view->dtype = info->dtype;
-  view->rows = t->rows();
-  view->cols = t->cols();
-  switch (t->dtype()) {
-    case fb::DType_F32: view->data = t->f32()->data(); break;
-    case fb::DType_F16: view->data = t->f16()->data(); break;
-    case fb::DType_I8:
-    case fb::DType_I4: view->data = t->i8()->data(); break;
-  }
-  view->scales = t->scales() ? t->scales()->data() : nullptr;
-  view->offsets = t->offsets() ? t->offsets()->data() : nullptr;
+  *view = tensor_view(t);
   return Status::success();
 }
 

@@ -6,7 +6,7 @@
 #include <cmath>
 #include <cstring>
 
-#include "format/tensor_view.h"
+#include "format/fb_tensor.h"
 #include "kernels/int8_rules.h"
 #include "lmm/micro.h"
 #include "lmm_generated.h"
@@ -143,33 +143,6 @@ Error run(const Model& model, NetworkRole role, Span<const float> first, Span<co
   return Error{};
 }
 
-lmm::detail::TensorView view_of(const fb::Tensor* t) noexcept {
-  lmm::detail::TensorView v;
-  switch (t->dtype()) {
-    case fb::DType_F32:
-      v.dtype = DType::F32;
-      v.data = t->f32()->data();
-      break;
-    case fb::DType_F16:
-      v.dtype = DType::F16;
-      v.data = t->f16()->data();
-      break;
-    case fb::DType_I8:
-      v.dtype = DType::I8;
-      v.data = t->i8()->data();
-      break;
-    case fb::DType_I4:
-      v.dtype = DType::I4;
-      v.data = t->i8()->data();
-      break;
-  }
-  v.rows = t->rows();
-  v.cols = t->cols();
-  v.scales = t->scales() ? t->scales()->data() : nullptr;
-  v.offsets = t->offsets() ? t->offsets()->data() : nullptr;
-  return v;
-}
-
 }  // namespace
 
 NetworkShape network_shape(const Model& model, NetworkRole role) noexcept {
@@ -218,8 +191,8 @@ Error decompress_frame(const Model& model, std::uint32_t frame, Span<float> y, S
     return fail(ErrorCode::WorkspaceTooSmall, "the workspace is smaller than workspace_floats()", r);
   float* x = workspace.data();
   float* z = x + model.feature_size;
-  lmm::detail::read_row(view_of(db->x()), frame, x);
-  lmm::detail::read_row(view_of(db->z()), frame, z);
+  lmm::detail::read_row(lmm::detail::tensor_view(db->x()), frame, x);
+  lmm::detail::read_row(lmm::detail::tensor_view(db->z()), frame, z);
   return run(model, NetworkRole::Decompressor, Span<const float>(x, model.feature_size),
              Span<const float>(z, model.latent_size), y, workspace);
 }
