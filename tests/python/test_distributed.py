@@ -188,7 +188,7 @@ def fingerprint(modules: dict) -> dict:
 
 
 def losses(folder: Path) -> list:
-    return [float(r.split(",")[3]) for r in (folder / "loss.csv").read_text().splitlines()[1:]]
+    return list(curve(folder).values())
 
 
 def test_cpu_trainings_are_those_of_before_the_device_option(tmp_path):

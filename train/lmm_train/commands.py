@@ -3,6 +3,7 @@ evaluate-full, plot."""
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import sys
 import time
@@ -86,6 +87,7 @@ def _placement(args) -> tuple:
 
 def _placed(cmd):
     """A training verb run in its placement (args.place, args.log), which it leaves at the end."""
+    @functools.wraps(cmd)
     def run(args) -> int:
         from . import distributed
         args.place, args.log = _placement(args)
@@ -93,7 +95,6 @@ def _placed(cmd):
             return cmd(args)
         finally:
             distributed.finish(args.place)
-    run.__doc__ = cmd.__doc__
     return run
 
 

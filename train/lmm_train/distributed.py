@@ -192,6 +192,6 @@ def as_cpu(obj):
     return obj
 
 
-def numpy(t) -> np.ndarray:
+def to_numpy(t) -> np.ndarray:
     """A tensor's values as a numpy array, wherever it lives."""
     return t.detach().cpu().numpy()

@@ -15,7 +15,7 @@ import numpy as np
 
 from . import distributed, layouts
 from .database import Database
-from .distributed import numpy
+from .distributed import to_numpy
 from .errors import UserError
 
 # Loss weights of the reference implementation (train_decompressor.py).
@@ -266,7 +266,7 @@ class Trainer:
         self.X = place.tensor(db.x, torch.float32)
         with torch.no_grad():
             self.Q = torch.cat([self.fk.character_vector(self.Y[i:i + 8192]) for i in range(0, len(self.Y), 8192)])
-        q_np = numpy(self.Q)  # the CPU's tensor itself, a GPU's copied
+        q_np = to_numpy(self.Q)  # the CPU's tensor itself, a GPU's copied
         for key, allowed in CHOICES.items():
             if getattr(cfg, key) not in allowed:
                 raise UserError(f"{key.replace('_', '-')} '{getattr(cfg, key)}': expected one of {', '.join(allowed)}")
@@ -447,7 +447,7 @@ class Trainer:
                 Yt = self.decode(Xg, self.encode(Yg, Qg))
                 d = torch.linalg.norm(self.fk(Yt)["pos"] - layouts.segment(Qg, self.q_layout, "character_position"),
                                       dim=-1)
-                out.append(numpy(d.max(dim=-1).values))
+                out.append(to_numpy(d.max(dim=-1).values))
         self.compressor.train()
         self.decompressor.train()
         return np.concatenate(out)
@@ -477,7 +477,7 @@ class Trainer:
         out = []
         with self.torch.no_grad():
             for i in range(0, len(self.Y), 8192):
-                out.append(numpy(self.encode(self.Y[i:i + 8192], self.Q[i:i + 8192])))
+                out.append(to_numpy(self.encode(self.Y[i:i + 8192], self.Q[i:i + 8192])))
         return np.concatenate(out).astype(np.float32)
 
 

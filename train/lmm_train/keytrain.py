@@ -10,7 +10,7 @@ import time
 import numpy as np
 
 from . import fit, keys, layouts
-from .distributed import numpy
+from .distributed import to_numpy
 
 # The refinement's loss, in metres: the mean joint error plus the mean excess of each frame's
 # worst joint over a tail threshold (export --refine-tail; the tail is what an animator sees),
@@ -67,7 +67,7 @@ class KeyedTrainer(fit.Trainer):
         k = keys.key_frames(self.db.clips, self.key_state["stride"])
         idx, w = keys.weights(self.db.frames, k, self.db.clips, self.key_state["interpolation"])
         with self.torch.no_grad():
-            values = numpy(self.quantise_keys(self.place.tensor(z[k])))
+            values = to_numpy(self.quantise_keys(self.place.tensor(z[k])))
         target = layouts.segment(self.Q, self.q_layout, "character_position")
         err = frame_worst(lambda X, Z: decoded_positions(self, X, Z), self.X, keys.interpolate(values, idx, w), target)
         self.compressor.train()
@@ -130,7 +130,7 @@ def frame_worst(positions, X, z: np.ndarray, target) -> np.ndarray:
         for i in range(0, len(z), CHUNK):
             sl = slice(i, i + CHUNK)
             p = positions(X[sl], torch.as_tensor(z[sl], device=X.device))
-            out.append(numpy(torch.linalg.norm(p - target[sl], dim=-1).max(dim=-1).values))
+            out.append(to_numpy(torch.linalg.norm(p - target[sl], dim=-1).max(dim=-1).values))
     return np.concatenate(out)
 
 

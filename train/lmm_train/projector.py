@@ -14,7 +14,7 @@ import numpy as np
 
 from . import fit, layouts
 from .database import Database
-from .distributed import numpy
+from .distributed import to_numpy
 from .errors import UserError
 from .stepper import _Job, x_std, z_std
 
@@ -73,8 +73,8 @@ class NearestSearch:
         low = torch.stack([d.amin(dim=0) for d in parts]).amin(dim=0)
         limit = low + self.eps * (qn + self.max_norm) + 1e-30
         hits = [torch.nonzero(d <= limit[None, :]) for d in parts]
-        cols = np.concatenate([numpy(h[:, 0]) + k * self.chunk for k, h in enumerate(hits)])
-        rows = np.concatenate([numpy(h[:, 1]) for h in hits])
+        cols = np.concatenate([to_numpy(h[:, 0]) + k * self.chunk for k, h in enumerate(hits)])
+        rows = np.concatenate([to_numpy(h[:, 1]) for h in hits])
         exact = np.square(np.asarray(queries, np.float64)[rows] - self.points64[cols]).sum(axis=1)
         order = np.lexsort((cols, exact, rows))
         rows, cols = rows[order], cols[order]
